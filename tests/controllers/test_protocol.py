@@ -207,3 +207,88 @@ def test_a_non_finite_parameter_array_is_refused():
 def test_bad_layouts(blocks, match):
     with pytest.raises(TypeError, match=match):
         Layout(blocks)
+
+
+# ------------------------------------------------------------------ a user's kernel is guarded
+@numba.njit
+def _writes_past_rec(cp, cs, r, meas, rec):
+    rec[0] = 1.0                 # declares no internals: rec has no entry
+    rec[1] = 2.0
+    return cs[0]
+
+
+@numba.njit
+def _helper_writes_past(rec):
+    rec[3] = 1.0
+
+
+@numba.njit
+def _calls_a_bad_helper(cp, cs, r, meas, rec):
+    _helper_writes_past(rec)
+    return cs[0]
+
+
+@numba.njit
+def _reads_past_cp(cp, cs, r, meas, rec):
+    return cs[0] + cp[5]
+
+
+@numba.njit
+def _returns_a_tuple(cp, cs, r, meas, rec):
+    return cs[0], 1.0
+
+
+@numba.njit
+def _does_not_type_check(cp, cs, r, meas, rec):
+    return cp + "volts"
+
+
+def _user(kernel, internals=()):
+    return type("UserCtrl", (Good,), {"kernel": staticmethod(kernel), "internals": internals})()
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("kernel", [_writes_past_rec, _calls_a_bad_helper, _reads_past_cp],
+                         ids=["writes-past-rec", "helper-writes-past", "reads-past-cp"])
+def test_a_user_kernel_indexing_outside_its_arrays_is_a_type_error_naming_the_sizes(kernel):
+    """Issue 19, item 3: the kernel's accesses are bounds-checked (and its own jitted helpers'),
+    so an under-declared layout is a TypeError naming the field counts, never a write into
+    memory the kernel does not own."""
+    with pytest.raises(TypeError, match=r"UserCtrl.kernel indexed outside its arrays .*cp has 3 "
+                                        r"entries .*cs 1 .*rec 0 \(one per name in internals\)"):
+        wb.simulate(wb.Plant(), _user(kernel), 0.0, 0.01)
+    with pytest.raises(TypeError, match="indexed outside its arrays"):   # the Python interface
+        _user(kernel).step(0.0, 0.0)
+
+
+@pytest.mark.bad_input
+def test_a_user_kernel_returning_a_tuple_is_a_type_error():
+    """Issue 19, item 9: not numba's TypingError from inside workbench/simulate/loop.py."""
+    with pytest.raises(TypeError, match=r"UserCtrl.kernel must return the valve command u \[V\] "
+                                        r"as a number, returns UniTuple\(float64 x 2\)"):
+        wb.simulate(wb.Plant(), _user(_returns_a_tuple), 0.0, 0.01)
+
+
+@pytest.mark.bad_input
+def test_a_user_kernel_that_does_not_type_check_is_a_type_error_naming_its_line():
+    with pytest.raises(TypeError, match=r"UserCtrl.kernel does not compile for the loop's "
+                                        r"arguments .*test_protocol.py\", line \d+") as info:
+        wb.simulate(wb.Plant(), _user(_does_not_type_check), 0.0, 0.01)
+    assert "loop.py" not in str(info.value)
+
+
+def test_a_guarded_user_kernel_runs_the_same_numbers():
+    """The bounds checks change no arithmetic: the guarded user kernel equals the same
+    arithmetic as a package-style unchecked call of its py_func."""
+    from workbench.controllers.base import guard_kernel
+    guarded = guard_kernel(pressure_pd, "PressurePD")
+    assert guarded is not pressure_pd and guard_kernel(pressure_pd, "PressurePD") is guarded
+    assert guard_kernel(wb.IncrementalPID.kernel, "pid") is wb.IncrementalPID.kernel
+    rng = np.random.default_rng(3)
+    cp = np.array([300.0, 0.05, 490.87e-6])
+    for _ in range(20):
+        meas = np.array([rng.uniform(-0.1, 0.1), *rng.uniform(2e5, 6e5, 2), 6.01325e5])
+        cs1, cs2, rec1, rec2 = np.array([5.0]), np.array([5.0]), np.zeros(2), np.zeros(2)
+        r = rng.uniform(-0.1, 0.1)
+        assert guarded(cp, cs1, r, meas, rec1) == pressure_pd(cp, cs2, r, meas, rec2)
+        assert np.array_equal(rec1, rec2)

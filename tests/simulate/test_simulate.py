@@ -238,3 +238,19 @@ def test_python_controller_internals_are_recorded():
     res = wb.simulate(wb.Plant(), Logged(), wb.reference.step(0.01), 0.01)
     np.testing.assert_array_equal(res.internals["r_seen"], res.r)
     np.testing.assert_array_equal(res.internals["y_seen"], res.y)
+
+
+def test_simulate_takes_model_as_the_readme_says():
+    """Issue 19, item 12: ``simulate(params, ..., model=...)`` runs that model; a Plant with
+    another model is refused naming both."""
+    from workbench.options import ModelOptions
+    p = wb.ServoParams.consistent()
+    ctrl = wb.IncrementalPID.table4()
+    res = wb.simulate(p, ctrl, wb.reference.step(0.01), 0.05, model={"centre": "continuous"})
+    assert res.meta["model"] == ModelOptions(centre="continuous").as_dict()
+    same = wb.simulate(wb.Plant(p, {"centre": "continuous"}), ctrl, wb.reference.step(0.01), 0.05,
+                       model=ModelOptions(centre="continuous"))
+    assert np.array_equal(res.y, same.y)
+    with pytest.raises(ValueError, match="model 'continuous' differs from the plant's own "
+                                         "model 'base'"):
+        wb.simulate(wb.Plant(p), ctrl, 0.0, 0.05, model={"centre": "continuous"})

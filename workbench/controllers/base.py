@@ -76,6 +76,7 @@ position only (``step(r, y)`` or ``f(r, y)``).
 from __future__ import annotations
 
 import inspect
+import types
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,7 +85,8 @@ from ..model.valve import U_CENTRE
 
 __all__ = ["MEAS_NAMES", "MEAS_UNITS", "Y", "PA", "PB", "PS", "N_MEAS", "Layout",
            "CompiledController", "check_compiled", "is_compiled", "position_only",
-           "as_measurement", "call_reset"]
+           "as_measurement", "call_reset", "guard_kernel", "is_builtin_kernel",
+           "kernel_index_error"]
 
 #: The measurement vector: names, units, indices.
 MEAS_NAMES = ("y", "pa", "pb", "ps")
@@ -232,8 +234,12 @@ class CompiledController:
         -> command u [V], unsaturated."""
         if getattr(self, "_cp", None) is None:
             self.reset()
-        return float(self._kernel(self._cp, self._cs, float(r), as_measurement(meas),
-                                  self._rec))
+        try:
+            return float(self._kernel(self._cp, self._cs, float(r), as_measurement(meas),
+                                      self._rec))
+        except IndexError as exc:       # a user's kernel, bounds-checked (guard_kernel)
+            raise kernel_index_error(type(self).__name__, exc, self._cp, self._cs,
+                                     self._rec) from None
 
     @property
     def last(self) -> dict:
@@ -267,12 +273,122 @@ def _array(what, arr, size, ctrl):
     return np.ascontiguousarray(arr)
 
 
+# ------------------------------------------------------------------------------ user kernels
+def is_builtin_kernel(kernel) -> bool:
+    """True for a kernel defined in the package and cached on disk (trusted: it runs as
+    compiled, without bounds checks)."""
+    py = getattr(kernel, "py_func", None)
+    cache = getattr(kernel, "_cache", None)
+    return (py is not None and str(getattr(py, "__module__", "")).startswith("workbench.")
+            and type(cache).__name__ != "NullCache")
+
+
+def _is_dispatcher(obj) -> bool:
+    return callable(getattr(obj, "py_func", None)) and hasattr(obj, "targetoptions") \
+        and hasattr(obj, "compile")
+
+
+def _names(code) -> set:
+    """Global names a code object (and the code objects nested in it) refers to."""
+    out = set(code.co_names)
+    for c in code.co_consts:
+        if isinstance(c, types.CodeType):
+            out |= _names(c)
+    return out
+
+
+def _bounds_checked(disp, memo: dict):
+    """A copy of the numba dispatcher `disp` compiled with ``boundscheck=True``, its user
+    (non-package) jitted helpers, reached as globals or closure cells, replaced the same way."""
+    hit = memo.get(id(disp))
+    if hit is not None:
+        return hit[1]
+    py = disp.py_func
+    glob = dict(py.__globals__)
+    for name in _names(py.__code__):
+        obj = glob.get(name)
+        if _is_dispatcher(obj) and not is_builtin_kernel(obj):
+            glob[name] = _bounds_checked(obj, memo)
+    cells = py.__closure__
+    if cells:
+        cells = tuple(types.CellType(_bounds_checked(c.cell_contents, memo))
+                      if _is_dispatcher(c.cell_contents)
+                      and not is_builtin_kernel(c.cell_contents) else c for c in cells)
+    fn = types.FunctionType(py.__code__, glob, py.__name__, py.__defaults__, cells)
+    fn.__qualname__, fn.__module__ = py.__qualname__, py.__module__
+    opts = {k: v for k, v in disp.targetoptions.items()
+            if k not in ("cache", "boundscheck", "nopython")}
+    import numba
+    checked = numba.njit(boundscheck=True, cache=False, **opts)(fn)
+    memo[id(disp)] = (disp, checked)            # keep disp alive: its id stays unique
+    return checked
+
+
+#: id(user kernel) -> (kernel, its guarded copy): each user kernel is guarded once per process.
+_GUARDED: dict = {}
+
+
+def _loop_signature():
+    from numba import types as nt
+    arr = nt.float64[::1]
+    return (arr, arr, nt.float64, arr, arr)
+
+
+def guard_kernel(kernel, name: str):
+    """The kernel the loop runs for a compiled controller named `name`: a package kernel as it
+    is; a user's kernel recompiled with bounds checks on every array access (its own jitted
+    helpers too) and compiled once for the loop's argument types, so that a kernel that
+    indexes outside ``cp``, ``cs``, ``meas`` or ``rec`` raises instead of writing into memory
+    it does not own, and one that does not type-check or does not return a number is a
+    :class:`TypeError` naming it (never numba's message from inside the loop).
+
+    Helpers reached as attributes of a module (``mymod.helper(...)``) are not re-checked;
+    call them by name.
+    """
+    if is_builtin_kernel(kernel):
+        return kernel
+    hit = _GUARDED.get(id(kernel))
+    if hit is not None:
+        return hit[1]
+    from numba.core import errors as nerr
+    from numba.core import types as nt
+    checked = _bounds_checked(kernel, {})
+    sig = _loop_signature()
+    try:
+        checked.compile(sig)
+    except (nerr.TypingError, nerr.UnsupportedError, nerr.NumbaError) as exc:
+        lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+        lines = [ln for ln in lines if not ln.startswith("Failed in ")] or lines
+        where = next((ln for ln in lines if ln.startswith("File ")), "")
+        head = lines[0] if lines else type(exc).__name__
+        raise TypeError(f"{name}.kernel does not compile for the loop's arguments (cp, cs, "
+                        f"meas, rec: 1-D float64 arrays; r: float): {head}"
+                        f"{' (' + where + ')' if where else ''}") from None
+    ret = checked.overloads[sig].signature.return_type
+    if isinstance(ret, nt.Boolean) or not isinstance(ret, (nt.Float, nt.Integer)):
+        raise TypeError(f"{name}.kernel must return the valve command u [V] as a number, "
+                        f"returns {ret}")
+    _GUARDED[id(kernel)] = (kernel, checked)
+    return checked
+
+
+def kernel_index_error(name: str, exc: IndexError, cp, cs, rec) -> TypeError:
+    """The TypeError of a user's kernel that indexed outside its arrays (`exc`, raised by
+    its bounds checks), naming the arrays' sizes."""
+    return TypeError(f"{name}.kernel indexed outside its arrays ({exc}): cp has {cp.size} "
+                     f"entries (its param_layout), cs {cs.size} (its state_layout), rec "
+                     f"{rec.size} (one per name in internals), meas {N_MEAS}; declare every "
+                     "entry the kernel reads or writes")
+
+
 def check_compiled(controller, u0: float, Ts: float):
     """Validate a compiled controller against the protocol and pack it for a run.
 
     Returns
     -------
     (kernel, cp, cs, internals)
+        The kernel to run (:func:`guard_kernel`: a user's with bounds checks), the parameter
+        and state arrays, the names of the recorded internals.
 
     Raises
     ------
@@ -314,7 +430,7 @@ def check_compiled(controller, u0: float, Ts: float):
     cs = _array("cs", out[1], lay_s.size, name).copy()
     if not np.all(np.isfinite(cp)):
         raise ValueError(f"{name}: the parameter array cp is not finite: {cp.tolist()[:8]}")
-    return kernel, cp, cs, internals
+    return guard_kernel(kernel, name), cp, cs, internals
 
 
 def call_reset(controller, u0: float, Ts: float) -> None:

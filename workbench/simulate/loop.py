@@ -25,7 +25,7 @@ import sys
 import numpy as np
 
 from .._jit import specialise, template
-from ..controllers.base import N_MEAS
+from ..controllers.base import N_MEAS, is_builtin_kernel
 from ..model.valve import U_MAX, U_MIN, saturate
 from .sensors import measure
 
@@ -97,10 +97,7 @@ def run(cp, cs, rec, x0, p, r, k0, Ts, nsub, sp, ss, noise, every, X, U, UR, M, 
 
 def kernel_is_builtin(kernel) -> bool:
     """True for a kernel defined in the package and cached on disk (its loop can be too)."""
-    py = getattr(kernel, "py_func", None)
-    cache = getattr(kernel, "_cache", None)
-    return (py is not None and str(getattr(py, "__module__", "")).startswith("workbench.")
-            and type(cache).__name__ != "NullCache")
+    return is_builtin_kernel(kernel)
 
 
 _LOOPS: dict = {}

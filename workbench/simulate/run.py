@@ -29,9 +29,11 @@ import numpy as np
 
 from .. import __version__
 from .._checks import integer, is_number, number, show
-from ..controllers.base import (N_MEAS, call_reset, check_compiled, is_compiled)
+from ..controllers.base import (N_MEAS, call_reset, check_compiled, is_compiled,
+                                kernel_index_error)
 from ..errors import SimulationError
 from ..model.plant import DEFAULT_NSUB, Plant
+from ..options import ModelOptions
 from ..params import ServoParams
 from ..reference import as_reference
 from .loop import BAD_COMMAND, OK, compiled_loop, run_python
@@ -108,13 +110,14 @@ def _command(name):
 
 def simulate(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e-3,
              nsub: int = DEFAULT_NSUB, u0: float | None = None, *, sensors=None,
-             record_every: int = 1, max_memory: float = MAX_MEMORY) -> SimulationResult:
+             record_every: int = 1, max_memory: float = MAX_MEMORY,
+             model=None) -> SimulationResult:
     """Run the sampled closed loop.
 
     Parameters
     ----------
     plant : Plant or ServoParams
-        The plant (a ServoParams is wrapped in a :class:`Plant`).
+        The plant (a ServoParams is wrapped in a :class:`Plant` of the model `model`).
     controller : compiled controller or object with ``step(r, meas) -> u``
         The controller (:mod:`workbench.controllers.base`): compiled ones (the built-in
         controllers, or a user's following the protocol) run inside the compiled loop. A
@@ -140,6 +143,9 @@ def simulate(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e
         runs every sample. Default 1. For long runs.
     max_memory : float
         Refuse a run whose arrays would need more than this [bytes]. Default 2e9.
+    model : ModelOptions or dict, optional
+        The model (:class:`workbench.ModelOptions`) when `plant` is a ServoParams; for a
+        Plant, it must be the plant's own model (or None).
 
     Returns
     -------
@@ -161,9 +167,13 @@ def simulate(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e
     5.111
     """
     if isinstance(plant, ServoParams):
-        plant = Plant(plant)
-    if not isinstance(plant, Plant):
+        plant = Plant(plant, model)
+    elif not isinstance(plant, Plant):
         raise TypeError(f"plant must be a Plant or ServoParams, got {type(plant).__name__}")
+    elif model is not None and ModelOptions.coerce(model) != plant.options:
+        raise ValueError(f"model {ModelOptions.coerce(model).tag!r} differs from the plant's "
+                         f"own model {plant.options.tag!r}: give the model to the Plant, or "
+                         "pass ServoParams with model=")
     ref = as_reference(reference)
     t_end = number("t_end", t_end, "s", positive=True)
     Ts = number("Ts", Ts, "s", positive=True)
@@ -237,8 +247,12 @@ def simulate(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e
         k1 = min(n, k0 + CHUNK)
         noise = no_noise if src is None else src.block(k1 - k0)
         if compiled:
-            done, status, xs = loop(cp, cs, rec, x, p, r[k0:k1], k0, Ts, nsub, sp, ss, noise,
-                                    every, X, U, UR, M, E, REC, Z)
+            try:
+                done, status, xs = loop(cp, cs, rec, x, p, r[k0:k1], k0, Ts, nsub, sp, ss,
+                                        noise, every, X, U, UR, M, E, REC, Z)
+            except IndexError as exc:       # only a user's kernel is bounds-checked
+                raise kernel_index_error(type(controller).__name__, exc, cp, cs, rec) \
+                    from None
         else:
             done, status, xs = run_python(controller.step, kern, p, r[k0:k1], k0, x, Ts, nsub,
                                           sp, ss, noise, every, X, U, UR, M, E, Z, record,
