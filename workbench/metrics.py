@@ -43,6 +43,9 @@ Conventions (one place, so that every number in the figure sets means the same)
   response *stays* within a band after a delay d is ``settling_time(band) <= d``: it reached the
   band by the edge + d and never left it up to the next edge.
 
+The arithmetic is compiled (:mod:`workbench._metrics_compiled`), one implementation shared
+with the ensembles' reduction of each run; sums are taken sample by sample in time order.
+
 Examples
 --------
 >>> import numpy as np
@@ -64,6 +67,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _checks
+from . import _metrics_compiled as _K
 
 __all__ = ["METRIC_UNITS", "EDGE_UNITS", "TrackingMetrics", "find_edges", "is_piecewise_constant",
            "iae", "itae", "rms_error", "max_abs_error", "rise_time", "time_to_band",
@@ -111,14 +115,6 @@ def _positive(name, value, unit):
 
 def _fraction(name, value, lo_open=True):
     return _checks.fraction(name, value, open_low=lo_open)
-
-
-def _weights(t, t_stop=None):
-    """dt_k = t_(k+1) - t_k; the last sample gets ``t_stop - t_(n-1)`` (0 by default)."""
-    dt = np.empty_like(t)
-    dt[:-1] = np.diff(t)
-    dt[-1] = 0.0 if t_stop is None else t_stop - t[-1]
-    return dt
 
 
 def _finite_float(name, value, unit):
@@ -196,8 +192,7 @@ def iae(t, e) -> float:
     >>> iae([0.0, 1.0, 2.0], [1.0, -2.0, 5.0])    # |1| x 1 s + |-2| x 1 s; the last sample ends it
     3.0
     """
-    t, e = _te(t, e)
-    return float(np.sum(np.abs(e) * _weights(t)))
+    return float(_integrals(*_te(t, e))[0])
 
 
 def itae(t, e, t0: float | None = None) -> float:
@@ -219,7 +214,7 @@ def itae(t, e, t0: float | None = None) -> float:
     """
     t, e = _te(t, e)
     t0 = float(t[0]) if t0 is None else _finite_float("t0", t0, "s")
-    return float(np.sum((t - t0) * np.abs(e) * _weights(t)))
+    return float(_integrals(t, e, t0=t0)[1])
 
 
 def rms_error(t, e) -> float:
@@ -230,9 +225,8 @@ def rms_error(t, e) -> float:
     >>> rms_error([0.0, 1.0, 2.0], [3.0, -3.0, 100.0])
     3.0
     """
-    t, e = _te(t, e)
-    w = _weights(t)
-    return float(math.sqrt(np.sum(e * e * w) / np.sum(w)))
+    acc = _integrals(*_te(t, e))
+    return float(math.sqrt(acc[2] / acc[3]))
 
 
 def max_abs_error(e) -> float:
@@ -246,7 +240,7 @@ def max_abs_error(e) -> float:
     e = _series("e", e)
     if e.size == 0:
         raise ValueError("e must not be empty")
-    return float(np.max(np.abs(e)))
+    return float(_K.max_abs(e))
 
 
 def steady_state_error(t, e, fraction: float = 0.2) -> float:
@@ -268,22 +262,15 @@ def steady_state_error(t, e, fraction: float = 0.2) -> float:
     """
     t, e = _te(t, e)
     fraction = _fraction("fraction", fraction)
-    t_cut = t[-1] - fraction * (t[-1] - t[0])
-    sel = t >= t_cut - 1e-12 * max(1.0, abs(t_cut))
-    return float(np.mean(np.abs(e[sel])))
+    return float(_K.ss_error(t, e, fraction))
 
 
 # ------------------------------------------------------------------------------ step metrics
-def _crossing(t, s):
-    """First time at which s (a signal that starts < 0) reaches >= 0, interpolated; NaN."""
-    idx = np.flatnonzero(s >= 0.0)
-    if idx.size == 0:
-        return math.nan
-    k = int(idx[0])
-    if k == 0:
-        return float(t[0])
-    s0, s1 = s[k - 1], s[k]
-    return float(t[k - 1] + (t[k] - t[k - 1]) * (-s0) / (s1 - s0))
+def _integrals(t, e, t_stop=math.nan, t0=None):
+    """[IAE, ITAE about t0 (default t[0]), sum e^2 dt, sum dt] (compiled)."""
+    acc = np.empty(4)
+    _K.integrals(t, e, t_stop, float(t[0]) if t0 is None else t0, acc)
+    return acc
 
 
 def rise_time(t, y, target: float, start: float | None = None, lo: float = 0.1,
@@ -323,13 +310,8 @@ def rise_time(t, y, target: float, start: float | None = None, lo: float = 0.1,
     lo, hi = _fraction("lo", lo, lo_open=False), _fraction("hi", hi)
     if not lo < hi:
         raise ValueError(f"lo must be < hi, got lo = {lo}, hi = {hi}")
-    step = target - start
-    if step == 0.0:
-        return math.nan
-    s = (y - start) / step          # progress, 0 at start, 1 at target
     # the first sample at or past `hi` cannot come before the first one at or past `lo`
-    t_lo, t_hi = _crossing(t, s - lo), _crossing(t, s - hi)
-    return t_hi - t_lo if not math.isnan(t_hi) else math.nan
+    return _float(_K.rise_time(t, y, target, start, lo, hi))
 
 
 def time_to_band(t, e, band: float = BAND) -> float:
@@ -342,8 +324,7 @@ def time_to_band(t, e, band: float = BAND) -> float:
     """
     t, e = _te(t, e)
     band = _positive("band", band, "m")
-    tc = _crossing(t, band - np.abs(e))
-    return tc - float(t[0]) if not math.isnan(tc) else math.nan
+    return _float(_K.time_to_band(t, e, band))
 
 
 def settling_time(t, e, band: float = BAND) -> float:
@@ -358,14 +339,7 @@ def settling_time(t, e, band: float = BAND) -> float:
     """
     t, e = _te(t, e)
     band = _positive("band", band, "m")
-    out = np.flatnonzero(np.abs(e) > band)
-    if out.size == 0:
-        return 0.0
-    j = int(out[-1])
-    if j == t.size - 1:
-        return math.nan
-    tc = _crossing(t[j:], band - np.abs(e[j:]))
-    return tc - float(t[0])
+    return _float(_K.settling_time(t, e, band))
 
 
 def overshoot(y, target: float, start: float | None = None, relative: bool = False) -> float:
@@ -397,11 +371,7 @@ def overshoot(y, target: float, start: float | None = None, relative: bool = Fal
         raise ValueError("y must not be empty")
     target = _finite_float("target", target, "m")
     start = float(y[0]) if start is None else _finite_float("start", start, "m")
-    step = target - start
-    if step == 0.0:
-        return math.nan
-    over = max(0.0, float(np.max(np.sign(step) * (y - target))))
-    return 100.0 * over / abs(step) if relative else over
+    return _float(_K.overshoot(y, target, start, bool(relative)))
 
 
 # ------------------------------------------------------------------------------ whole runs
@@ -476,32 +446,39 @@ def _unpack(result_or_t, r, y):
 def _segment(t, r, y, i0, i1, kind, band, ss_fraction, t_stop):
     """Metrics of samples i0..i1-1; the segment ends at t_stop (the next edge's time)."""
     ts, rs, ys = t[i0:i1], r[i0:i1], y[i0:i1]
-    es = rs - ys
-    w = _weights(ts, t_stop)
-    span = float(np.sum(w))
-    level = float(rs[0])
-    y_start = float(ys[0])
-    constant = bool(np.all(rs == level))
-    seg = dict(index=int(i0), kind=kind, constant=constant, t_start=float(ts[0]),
+    out, band_out = segment_arrays(ts, rs, ys, rs - ys, t_stop, (band,), ss_fraction)
+    return segment_dict(out, band_out[0], int(i0), kind, ts, rs, ys, t_stop)
+
+
+def segment_arrays(t, r, y, e, t_stop, bands, ss_fraction):
+    """(out, band_out) of :func:`workbench._metrics_compiled.segment` for a segment's samples;
+    t_stop None for a segment that ends with the run."""
+    out = np.empty(_K.N_SEG)
+    bands = np.asarray(bands, dtype=float)
+    band_out = np.empty((bands.size, 2))
+    _K.segment(t, r, y, e, math.nan if t_stop is None else float(t_stop), float(bands[0]),
+               ss_fraction, bands, out, band_out)
+    return out, band_out
+
+
+def segment_dict(out, band_out, index, kind, ts, rs, ys, t_stop) -> dict:
+    """A segment of :class:`TrackingMetrics` from the compiled rows (`band_out`: the
+    (time to band, settling time) of its band)."""
+    constant = bool(out[0])
+    level, y_start = float(rs[0]), float(ys[0])
+    seg = dict(index=int(index), kind=kind, constant=constant, t_start=float(ts[0]),
                t_end=float(t_stop if t_stop is not None else ts[-1]), r=level if constant
                else math.nan, y_start=y_start, step=level - y_start if constant else math.nan)
-    seg["iae"] = float(np.sum(np.abs(es) * w))
-    seg["itae"] = float(np.sum((ts - ts[0]) * np.abs(es) * w))
-    seg["rms"] = float(math.sqrt(np.sum(es * es * w) / span)) if span > 0 else math.nan
-    seg["max_abs_error"] = float(np.max(np.abs(es)))
-    seg["ss_error"] = steady_state_error(ts, es, ss_fraction) if ts.size > 1 \
-        else float(abs(es[0]))
-    nan = math.nan
-    seg.update(rise_time=nan, t_band=nan, settling_time=nan, overshoot=nan, overshoot_pct=nan)
-    if constant and ts.size > 1:
-        seg["t_band"] = time_to_band(ts, es, band)
-        seg["settling_time"] = settling_time(ts, es, band)
-        if level != y_start:
-            seg["overshoot"] = overshoot(ys, level, y_start)
-        if abs(level - y_start) > band:
-            seg["rise_time"] = rise_time(ts, ys, level, y_start)
-            seg["overshoot_pct"] = overshoot(ys, level, y_start, relative=True)
+    for name, v in zip(_K.SEG_FIELDS[1:], out[1:]):
+        seg[name] = _float(v)
+    seg["t_band"], seg["settling_time"] = _float(band_out[0]), _float(band_out[1])
     return seg
+
+
+def _float(v) -> float:
+    """v as a float; NaN as the one ``math.nan`` (so rows holding it compare equal)."""
+    v = float(v)
+    return math.nan if v != v else v
 
 
 def tracking_metrics(result_or_t, r=None, y=None, *, band: float = BAND,
@@ -553,9 +530,11 @@ def tracking_metrics(result_or_t, r=None, y=None, *, band: float = BAND,
     band = _positive("band", band, "m")
     ss_fraction = _fraction("ss_fraction", ss_fraction)
     e = r - y
-    overall = dict(t_start=float(t[0]), t_end=float(t[-1]), iae=iae(t, e), itae=itae(t, e),
-                   rms=rms_error(t, e), max_abs_error=max_abs_error(e),
-                   ss_error=steady_state_error(t, e, ss_fraction))
+    acc = _integrals(t, e)
+    overall = dict(t_start=float(t[0]), t_end=float(t[-1]), iae=float(acc[0]),
+                   itae=float(acc[1]), rms=float(math.sqrt(acc[2] / acc[3])),
+                   max_abs_error=float(_K.max_abs(e)),
+                   ss_error=float(_K.ss_error(t, e, ss_fraction)))
     kind = "edge"
     if edges is None or (isinstance(edges, str) and edges == "auto"):
         idx = find_edges(r, tol) if is_piecewise_constant(r, tol) else np.zeros(0, dtype=int)
@@ -615,7 +594,7 @@ def endstop_time(result_or_t, mode=None, endstop: int | None = None) -> float:
     mode = _series("mode", mode, t.size)
     if endstop is None:
         endstop = _endstop_code(result_or_t)
-    return float(np.sum(_weights(t)[mode == endstop]))
+    return float(_K.mode_time(t, mode, float(endstop), math.nan))
 
 
 def total_variation(u) -> float:
@@ -629,7 +608,7 @@ def total_variation(u) -> float:
     u = _series("u", u)
     if u.size == 0:
         raise ValueError("u must not be empty")
-    return float(np.sum(np.abs(np.diff(u))))
+    return float(_K.total_variation(u))
 
 
 def band_label(band: float) -> str:
@@ -698,9 +677,8 @@ def edge_metrics(result, *, bands=(BAND,), within: float = 1.0, ss_fraction: flo
     m = tracking_metrics(t, r, y, band=bands[0], ss_fraction=ss_fraction, tol=tol)
     bounds = list(m.edges) + [t.size]
     e = r - y
-    contact = _series("mode", result.mode, t.size) == _endstop_code(result)
-    w = _weights(t)
-    du = np.abs(np.diff(u, prepend=u[0]))
+    mode = _series("mode", result.mode, t.size)
+    code = float(_endstop_code(result))
     rows = []
     for j, seg in enumerate(m.segments[1:]):
         i0, i1 = int(bounds[j]), int(bounds[j + 1])
@@ -708,13 +686,14 @@ def edge_metrics(result, *, bands=(BAND,), within: float = 1.0, ss_fraction: flo
             continue
         ts, es = t[i0:i1], e[i0:i1]
         after = ts >= ts[0] + within - 1e-9 * max(1.0, abs(ts[0]))
+        t_stop = float(t[i1]) if i1 < t.size else math.nan
         row = dict(t_edge=seg["t_start"], r=seg["r"], y_start=seg["y_start"], step=seg["step"],
                    rise_time=seg["rise_time"], overshoot=seg["overshoot"],
                    ss_error=seg["ss_error"], iae=seg["iae"],
-                   max_abs_error_after=float(np.max(np.abs(es[after]))) if np.any(after)
+                   max_abs_error_after=float(_K.max_abs(es[after])) if np.any(after)
                    else math.nan,
-                   endstop_time=float(np.sum(w[i0:i1][contact[i0:i1]])),
-                   tv=float(np.sum(du[i0:i1])))
+                   endstop_time=float(_K.mode_time(ts, mode[i0:i1], code, t_stop)),
+                   tv=float(_K.total_variation(u[max(i0 - 1, 0):i1])))
         for b in bands:
             lab = band_label(b)
             row[f"t_{lab}"] = time_to_band(ts, es, b) if ts.size > 1 else math.nan

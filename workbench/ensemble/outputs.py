@@ -207,39 +207,64 @@ def _agg(vals, how):
     return float(np.max(vals)) if not np.any(np.isnan(vals)) else math.nan
 
 
-def reduce(res, outputs: Outputs) -> dict:
-    """The row of metrics of one finished run."""
+def segment_bounds(r) -> np.ndarray:
+    """The segment bounds of a run's reference r [m] (samples): 0, the edges of a
+    piecewise-constant reference (:func:`workbench.metrics.find_edges`; none for a sine), n
+    (what :func:`workbench.metrics.tracking_metrics` splits the run at)."""
     from .. import metrics
-    b0 = outputs.bands[0]
-    tm = metrics.tracking_metrics(res, band=b0, ss_fraction=outputs.ss_fraction)
-    row = {c: tm.overall[k] for c, k, _ in _OVERALL}
-    row["endstop_time_s"] = metrics.endstop_time(res.t, res.mode)
-    row["u_tv_V"] = metrics.total_variation(res.u)
-    segs = [s for s in tm.segments if s["kind"] != "start"]
-    row["edges"] = float(len(segs))
+    idx = metrics.find_edges(r) if metrics.is_piecewise_constant(r) else np.zeros(0, int)
+    return np.concatenate([[0], idx, [r.size]]).astype(np.int64)
+
+
+def reduce_arrays(t, r, y, u, mode, endstop: int, outputs: Outputs, bounds=None):
+    """The compiled reduction of one run (:func:`workbench._metrics_compiled.reduce_run`):
+    (overall, seg, seg_bands) arrays for :func:`row_from`."""
+    from .._metrics_compiled import N_OVERALL, N_SEG, reduce_run
+    bounds = segment_bounds(r) if bounds is None else bounds
+    nseg, nb = bounds.size - 1, len(outputs.bands)
+    overall, seg = np.empty(N_OVERALL), np.empty((nseg, N_SEG))
+    seg_bands = np.empty((nseg, nb, 2))
+    reduce_run(t, r, y, u, mode, bounds, np.asarray(outputs.bands, dtype=float),
+               outputs.ss_fraction, endstop, np.empty(t.size), overall, seg, seg_bands)
+    return overall, seg, seg_bands
+
+
+#: Whole-run metric columns in the order of the compiled OVERALL row.
+_OVERALL_COLS = ("iae_m_s", "itae_m_s2", "rms_m", "max_abs_error_m", "ss_error_m",
+                 "endstop_time_s", "u_tv_V")
+#: Step metrics of the edges: column stem and suffix -> index in the compiled segment row.
+_SEG_INDEX = dict(rise_time=6, overshoot=7, overshoot_pct=8, ss_error=5)
+
+
+def row_from(overall, seg, seg_bands, outputs: Outputs) -> dict:
+    """A run's row of metrics from its compiled reduction (module notes); segment 0, the
+    start, is left out of the edges' aggregates."""
+    row = {c: float(v) for c, v in zip(_OVERALL_COLS, overall)}
+    edges, eb = seg[1:], seg_bands[1:]
+    row["edges"] = float(edges.shape[0])
     for key, stem, suf, _ in _STEP:
-        vals = [s[key] for s in segs]
+        vals = edges[:, _SEG_INDEX[key]]
         for agg in ("mean", "max"):
             row[f"{stem}_{agg}_{suf}"] = _agg(vals, agg)
-    per_band = {b0: segs}
-    if len(outputs.bands) > 1:
-        per_band.update(_other_bands(res, tm, outputs.bands[1:]))
-    for b in outputs.bands:
-        lb = band_label(b)
-        for key, stem in (("t_band", "t_band"), ("settling_time", "settling")):
-            vals = [s[key] for s in per_band[b]]
+    for b, band in enumerate(outputs.bands):
+        lb = band_label(band)
+        for q, stem in enumerate(("t_band", "settling")):
             for agg in ("mean", "max"):
-                row[f"{stem}_{lb}_{agg}_s"] = _agg(vals, agg)
-        row[f"edges_missed_{lb}"] = float(sum(math.isnan(s["t_band"]) for s in per_band[b]))
+                row[f"{stem}_{lb}_{agg}_s"] = _agg(eb[:, b, q], agg)
+        row[f"edges_missed_{lb}"] = float(np.sum(np.isnan(eb[:, b, 0])))
     if outputs.per_edge:
-        for k, s in enumerate(segs, start=1):
+        for k in range(1, edges.shape[0] + 1):
             for key, stem, suf, _ in _STEP:
-                row[f"{stem}_e{k}_{suf}"] = float(s[key])
-            for b in outputs.bands:
-                sb = per_band[b][k - 1]
-                lb = band_label(b)
-                row[f"t_band_{lb}_e{k}_s"] = float(sb["t_band"])
-                row[f"settling_{lb}_e{k}_s"] = float(sb["settling_time"])
+                row[f"{stem}_e{k}_{suf}"] = float(edges[k - 1, _SEG_INDEX[key]])
+            for b, band in enumerate(outputs.bands):
+                lb = band_label(band)
+                row[f"t_band_{lb}_e{k}_s"] = float(eb[k - 1, b, 0])
+                row[f"settling_{lb}_e{k}_s"] = float(eb[k - 1, b, 1])
+    return row
+
+
+def add_extra(row: dict, res, outputs: Outputs) -> dict:
+    """The user's own numbers (``outputs.extra(res)``) added to a row."""
     if outputs.extra is not None:
         extra = outputs.extra(res)
         if not isinstance(extra, dict):
@@ -252,24 +277,11 @@ def reduce(res, outputs: Outputs) -> dict:
     return row
 
 
-def _other_bands(res, tm, bands) -> dict:
-    """Band -> the edges' ``t_band`` and ``settling_time`` for bands other than tm's, on tm's
-    segments (what tracking_metrics(res, band=b) gives, without its other metrics)."""
-    from .. import metrics
-    bounds = [s["index"] for s in tm.segments] + [res.t.size]
-    e = res.r - res.y
-    out = {b: [] for b in bands}
-    for s, i0, i1 in zip(tm.segments, bounds[:-1], bounds[1:]):
-        if s["kind"] == "start":
-            continue
-        for b in bands:
-            if s["constant"] and i1 - i0 > 1:
-                ts, es = res.t[i0:i1], e[i0:i1]
-                out[b].append(dict(t_band=metrics.time_to_band(ts, es, b),
-                                   settling_time=metrics.settling_time(ts, es, b)))
-            else:
-                out[b].append(dict(t_band=math.nan, settling_time=math.nan))
-    return out
+def reduce(res, outputs: Outputs) -> dict:
+    """The row of metrics of one finished run (the compiled reduction, then ``extra``)."""
+    from ..metrics import _endstop_code
+    parts = reduce_arrays(res.t, res.r, res.y, res.u, res.mode, _endstop_code(res), outputs)
+    return add_extra(row_from(*parts, outputs), res, outputs)
 
 
 def _trace(res, outputs: Outputs):
