@@ -111,3 +111,58 @@ def test_a_truncated_loop_cache_file_in_a_real_run(tmp_path):
     assert second.returncode == 0, second.stderr
     assert second.stdout == first.stdout
     assert second.stderr.count("CacheWarning") == 1 and "corrupt" in second.stderr
+
+
+_RUN = ("import warnings; warnings.simplefilter('default'); import workbench as wb; "
+        "r = wb.simulate(wb.Plant(), wb.IncrementalPID.table4(), wb.reference.step(0.01), "
+        "0.2); print(repr(float(r.y[-1])))")
+
+
+def _run(env, cwd):
+    out = subprocess.run([sys.executable, "-c", _RUN], env=env, capture_output=True, text=True,
+                         timeout=900, cwd=cwd)
+    assert out.returncode == 0, out.stderr
+    return out
+
+
+@pytest.mark.slow
+def test_a_replaced_or_swapped_data_file_is_compiled_afresh_with_a_warning(tmp_path):
+    """Issue 19, item 10: a .nbc replaced by a valid pickle of junk, and two .nbc files
+    swapped, pass the import-time scan (they parse); their checksum files catch them before
+    numba unpickles them: a warning each, the right answer, and the files rewritten."""
+    env = dict(os.environ, WORKBENCH_CACHE_DIR=str(tmp_path))
+    first = _run(env, tmp_path)
+    data = sorted(tmp_path.rglob("*.nbc"))
+    assert len(data) > 3 and all(Path(str(f) + nc.SUM_SUFFIX).exists() for f in data)
+    loop = next(f for f in data if "run__base" in f.name)
+    loop.write_bytes(pickle.dumps({"junk": list(range(100))}))
+    second = _run(env, tmp_path)
+    assert second.stdout == first.stdout
+    assert second.stderr.count("CacheWarning") == 1 and "replaced or swapped" in second.stderr
+    assert "junk" not in loop.read_bytes().decode("latin-1")          # rewritten
+    a = loop                                          # both loaded by every run
+    b = next(f for f in data if "advance__base" in f.name)
+    ba, bb = a.read_bytes(), b.read_bytes()
+    a.write_bytes(bb)
+    b.write_bytes(ba)
+    third = _run(env, tmp_path)
+    assert third.stdout == first.stdout
+    assert 1 <= third.stderr.count("CacheWarning") <= 2 and "replaced or swapped" in third.stderr
+
+
+@pytest.mark.slow
+def test_a_truncated_generated_model_variant_is_generated_afresh_with_a_warning():
+    """Issue 19, item 10: the generated module of a model option, cut short after a crash,
+    is found by its MODEL_KEY (the hash of its own text) and generated again."""
+    from workbench.model import variants
+    from workbench.options import ModelOptions
+    opts = ModelOptions(centre="continuous")
+    mod = variants.module(opts)
+    path = Path(mod.__file__)
+    text = path.read_text()
+    assert variants._intact(text)
+    path.write_text(text[: len(text) // 2])
+    variants._MEMO.pop(opts, None)
+    with pytest.warns(nc.CacheWarning, match="not intact"):
+        again = variants.module(opts)
+    assert variants._intact(path.read_text()) and again.MODEL_KEY == mod.MODEL_KEY

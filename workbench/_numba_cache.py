@@ -17,7 +17,12 @@ Faults are survived, each with one :class:`CacheWarning`:
 
 * a location that cannot be created or written: the workbench runs without an on-disk cache;
 * a corrupt cache (a truncated or unreadable file, e.g. after a crash or a full disk): the
-  folder is emptied and rebuilt on first use.
+  folder is emptied and rebuilt on first use;
+* a data file that parses but is not the one numba wrote for that function (replaced by
+  another valid pickle, or two files swapped): every data file is written with a checksum
+  file beside it (``.nbc.sum``: the SHA-256 of its bytes and of the function's cache key),
+  checked before numba unpickles it; one that fails is compiled afresh and rewritten. An index
+  that does not unpickle is treated as empty likewise.
 
 The four most recently used cache folders are kept; older ones are removed.
 """
@@ -32,7 +37,8 @@ import tempfile
 import warnings
 from pathlib import Path
 
-__all__ = ["configure", "CacheWarning", "cache_enabled", "cache_dir", "COMPILED_MARKERS"]
+__all__ = ["configure", "CacheWarning", "cache_enabled", "cache_dir", "COMPILED_MARKERS",
+           "SUM_SUFFIX"]
 
 #: A package file is a compiled module when its source contains one of these.
 COMPILED_MARKERS = (b"import numba", b"from numba", b"_jit import", b"from ._jit",
@@ -40,7 +46,9 @@ COMPILED_MARKERS = (b"import numba", b"from numba", b"_jit import", b"from ._jit
 _OFF = {"off", "none", "0", "false", "no"}
 _KEEP = 4
 
-_state = {"enabled": False, "dir": None}
+_state = {"enabled": False, "dir": None, "checked": False}
+#: Suffix of the checksum file written beside every cached data file.
+SUM_SUFFIX = ".sum"
 
 
 class CacheWarning(UserWarning):
@@ -163,6 +171,89 @@ def configure() -> str | None:
             return None
     numba.config.CACHE_DIR = str(path)
     _state.update(enabled=True, dir=str(path))
+    _install_checks()
     if source != "NUMBA_CACHE_DIR":
         _prune(path.parent, keep=path)
     return str(path)
+
+
+# ------------------------------------------------------------------------------ checksums
+def _ours(cache_file) -> bool:
+    d = _state["dir"]
+    return d is not None and os.path.abspath(str(cache_file._cache_path)).startswith(d)
+
+
+def _digest(data: bytes, key) -> str:
+    return (hashlib.sha256(data).hexdigest() + " "
+            + hashlib.sha256(repr(key).encode()).hexdigest())
+
+
+def _install_checks() -> None:
+    """Wrap numba's cache file (``IndexDataCacheFile``) so that, in this package's cache
+    folder, every data file gets a checksum file when saved and is checked against it before
+    it is unpickled (module notes). Installed once per process."""
+    if _state["checked"]:
+        return
+    from numba.core import caching
+    cls = caching.IndexDataCacheFile
+    save, load_index = cls.save, cls._load_index
+
+    def checked_load_index(self):
+        try:
+            return load_index(self)
+        except Exception:       # noqa: BLE001 - any unreadable index: start it afresh
+            if not _ours(self):
+                raise
+            warnings.warn(f"workbench: the compiled-code cache index {self._index_path} "
+                          "does not read; its functions are compiled afresh", CacheWarning,
+                          stacklevel=2)
+            return {}
+
+    def checked_save(self, key, data):
+        save(self, key, data)
+        if not _ours(self):
+            return
+        name = load_index(self).get(key)
+        if name is None:
+            return
+        path = self._data_path(name)
+        try:
+            with open(path, "rb") as fh:
+                digest = _digest(fh.read(), key)
+            fd, tmp = tempfile.mkstemp(dir=self._cache_path, prefix=".sum.")
+            with os.fdopen(fd, "w") as fh:
+                fh.write(digest)
+            os.replace(tmp, path + SUM_SUFFIX)
+        except OSError:
+            pass                  # no checksum: the file is compiled afresh next time
+
+    def checked_load(self, key):
+        if not _ours(self):
+            return load(self, key)
+        name = self._load_index().get(key)
+        if name is None:
+            return None
+        path = self._data_path(name)
+        try:
+            with open(path, "rb") as fh:
+                data = fh.read()
+            with open(path + SUM_SUFFIX) as fh:
+                want = fh.read().strip()
+        except OSError:
+            return None           # no file, or written before checksums: compile afresh
+        if _digest(data, key) != want:
+            warnings.warn(f"workbench: the compiled-code cache file {path} is not the one "
+                          "written for its function (replaced or swapped); it is compiled "
+                          "afresh", CacheWarning, stacklevel=2)
+            return None
+        import pickle
+        try:
+            return pickle.loads(data)
+        except Exception:     # noqa: BLE001 - unreadable despite its checksum
+            return None
+
+    load = cls.load
+    cls._load_index = checked_load_index
+    cls.save = checked_save
+    cls.load = checked_load
+    _state["checked"] = True

@@ -90,7 +90,7 @@ def test_row_equals_a_direct_simulate_and_metrics_call(reference_results):
         run = spec.run(i)
         op = wb.operating_point(spec.base, 0.0)
         res = wb.simulate(wb.Plant(spec.base), wb.IncrementalPID(**run.gains, kd=1e-4),
-                          wb.reference.step(0.01, t0=0.1), 1.0,
+                          wb.reference.step(0.01, t0=0.1), 1.0, accuracy=spec.accuracy,
                           sensors=wb.Sensors.noisy(seed=np.random.SeedSequence(3).spawn(8)[i]
                                                    .spawn(1)[0]))
         m = metrics.tracking_metrics(res, band=1e-3)
@@ -115,7 +115,8 @@ def test_pulse_edges_are_aggregated_and_kept_per_edge():
     spec = Grid(wb.IncrementalPID.table4, params={"mass": [0.5]}, t_end=25.0,
                 outputs=Outputs(per_edge=True))
     row = wb.run_ensemble(spec, engine="serial").frame.iloc[0]
-    res = wb.simulate(wb.Plant(), wb.IncrementalPID.table4(), wb.reference.pulse(), 25.0)
+    res = wb.simulate(wb.Plant(), wb.IncrementalPID.table4(), wb.reference.pulse(), 25.0,
+                      accuracy=spec.accuracy)
     segs = [s for s in metrics.tracking_metrics(res).segments if s["kind"] != "start"]
     assert row["edges"] == len(segs) == 3
     iae = [s["overshoot"] for s in segs]
@@ -209,9 +210,9 @@ def test_operating_points_are_cached_per_parameter_set(monkeypatch):
     calls = []
     real = wb.model.operating_point
 
-    def counting(p, y0=0.0, side="forward"):
+    def counting(p, y0=0.0, side="forward", model=None):
         calls.append(p)
-        return real(p, y0, side)
+        return real(p, y0, side, model)
     monkeypatch.setattr(wb.model, "operating_point", counting)
     monkeypatch.setattr(outputs, "_CACHE", outputs._Cache())
     spec = Grid(wb.IncrementalPID, gains={"kp": [4.0, 8.0, 16.0]},

@@ -24,6 +24,8 @@ initialises y_hat = z, v_hat = 0.
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .._checks import choice, number
@@ -73,6 +75,20 @@ def observe(op, os, z, fp):
     return os[_YH], os[_VH]
 
 
+@functools.lru_cache(maxsize=256)
+def _kalman_gain(Ts: float, accel_std: float, sigma_z: float):
+    from scipy.linalg import solve_discrete_are
+
+    F = np.array([[1.0, Ts], [0.0, 1.0]])
+    H = np.array([[1.0, 0.0]])
+    G = np.array([[0.5 * Ts * Ts], [Ts]])
+    Q = G @ G.T * accel_std ** 2
+    R = np.array([[sigma_z ** 2]])
+    P = solve_discrete_are(F.T, H.T, Q, R)          # a-priori covariance
+    K = P @ H.T / (H @ P @ H.T + R)
+    return float(K[0, 0]), float(K[1, 0])
+
+
 def kalman_gain(Ts: float, accel_std: float, sigma_z: float):
     """Steady-state Kalman gain (L1 [-], L2 [1/s]) of the constant-velocity model.
 
@@ -90,20 +106,14 @@ def kalman_gain(Ts: float, accel_std: float, sigma_z: float):
     >>> l1, l2 = kalman_gain(1e-3, 2.0, 5.3e-6)
     >>> round(l1, 3), round(l2, 1)
     (0.578, 245.2)
-    """
-    from scipy.linalg import solve_discrete_are
 
+    The Riccati equation is solved once per (Ts, accel_std, sigma_z) in a process: an
+    ensemble packs the same observer for every run.
+    """
     Ts = number("Ts", Ts, "s", positive=True)
     accel_std = number("accel_std", accel_std, "m/s^2", positive=True)
     sigma_z = number("sigma_z", sigma_z, "m", positive=True)
-    F = np.array([[1.0, Ts], [0.0, 1.0]])
-    H = np.array([[1.0, 0.0]])
-    G = np.array([[0.5 * Ts * Ts], [Ts]])
-    Q = G @ G.T * accel_std ** 2
-    R = np.array([[sigma_z ** 2]])
-    P = solve_discrete_are(F.T, H.T, Q, R)          # a-priori covariance
-    K = P @ H.T / (H @ P @ H.T + R)
-    return float(K[0, 0]), float(K[1, 0])
+    return _kalman_gain(Ts, accel_std, sigma_z)
 
 
 class VelocityObserver:

@@ -79,15 +79,16 @@ def chunk_size(spec, workers: int, kind: str) -> int:
     >>> masses = [0.3 + 0.001 * i for i in range(1000)]
     >>> spec = wb.Grid(wb.IncrementalPID.table4, params={"mass": masses})
     >>> chunk_size(spec, 2, "dask"), chunk_size(spec, 2, "threads")
-    (14, 2)
+    (42, 5)
     """
     return _size(spec.n_runs, run_seconds(spec.t_end, spec.Ts, spec.nsub), workers, kind)
 
 
-def run_seconds(t_end: float, Ts: float, nsub: int = 3) -> float:
-    """The expected wall time of one run of `t_end` [s] at `Ts` [s] with `nsub` substeps [s],
-    from :data:`SAMPLE_S` (for choosing chunk sizes before anything ran)."""
-    return SAMPLE_S * (t_end / Ts) * nsub / 3
+def run_seconds(t_end: float, Ts: float, nsub: int | None = 3) -> float:
+    """The expected wall time of one run of `t_end` [s] at `Ts` [s] with `nsub` substeps (None:
+    an accuracy budget, mostly 1 substep) [s], from :data:`SAMPLE_S` (for choosing chunk sizes
+    before anything ran)."""
+    return SAMPLE_S * (t_end / Ts) * (1 if nsub is None else nsub) / 3
 
 
 def _size(n: int, per_item: float, workers: int, kind: str) -> int:

@@ -299,20 +299,22 @@ def _trace(res, outputs: Outputs):
 
 
 class _Cache:
-    """Plants and operating points by parameter set (runs that share parameters share them);
-    at most `size` entries."""
+    """Plants and operating points by parameter set and model (runs that share them share
+    them); at most `size` entries."""
 
     def __init__(self, size: int = 64):
         self.size = size
         self.data = {}
         self.lock = threading.Lock()
 
-    def get(self, params, y0):
+    def get(self, params, y0, model=None):
         from ..model import Plant, operating_point
-        key = (params, y0)
+        key = (params, y0, model)
         hit = self.data.get(key)
         if hit is None:
-            hit = (Plant(params), operating_point(params, y0))
+            plant = Plant(params, model)
+            hit = (plant, operating_point(params, y0, model=plant.options),
+                   operating_point(params, 0.0, model=plant.options) if y0 != 0.0 else None)
             with self.lock:
                 if len(self.data) >= self.size:
                     self.data.pop(next(iter(self.data)))
@@ -328,37 +330,95 @@ def _first_line(exc) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
-def run_one(spec, run, cache=None):
-    """Make, simulate and reduce one run: (index, status, message, metrics, trace); `cache`
-    holds the plants and operating points (default: this process's)."""
-    from ..errors import OperatingPointError, SimulationError
-    from ..simulate import simulate
-    cache = _CACHE if cache is None else cache
+def _reference_key(ref):
+    """What identifies a reference's samples within a chunk: the name and settings of one made
+    by :mod:`workbench.reference`'s functions, else the object itself."""
+    from ..reference import Reference
+    if isinstance(ref, Reference) and getattr(ref.fn, "__module__", "") == "workbench.reference":
+        return ("wb", ref.name, repr(sorted(ref.settings.items())))
+    return ("id", id(ref))
+
+
+def _prepare(spec, run, cache, refs: dict):
+    """(job, None) of a run ready for the loop, or (None, result tuple) of a run refused
+    before it ran; `refs` holds the reference samples by Reference object (one per chunk)."""
+    from ..errors import OperatingPointError
+    from ..simulate import prepare
     try:
         params = spec.make_params(run)
-        plant, op = cache.get(params, spec.y0)
+        plant, op, mid = cache.get(params, spec.y0, spec.model)
         controller = spec.make_controller(run)
         reference = spec.make_reference(run)
         sensors = spec.make_sensors(run)
-        res = simulate(plant, controller, reference, spec.t_end, x0=op.x, Ts=spec.Ts,
-                       nsub=spec.nsub, u0=op.u, sensors=sensors)
+        key = _reference_key(reference)
+        job = prepare(plant, controller, reference, spec.t_end, x0=op.x, Ts=spec.Ts,
+                      nsub=spec.nsub, u0=op.u, sensors=sensors, accuracy=spec.accuracy,
+                      op=mid or op, r=refs.get(key, (None, None))[1])
+        refs[key] = (reference, job.r)        # keeps the Reference alive: its id stays unique
+    except OperatingPointError as exc:
+        return None, (run.index, "no_rest_state", _first_line(exc), {}, None)
+    except ValueError as exc:                # ParameterError, a controller's refused value
+        return None, (run.index, "bad_input", _first_line(exc), {}, None)
+    return job, None
+
+
+def _finish(spec, run, job):
+    """Run one prepared job the way :func:`workbench.simulate` does and reduce it."""
+    from ..errors import SimulationError
+    try:
+        res = job.execute()
     except SimulationError as exc:
         part = exc.result
         trace = _trace(part, spec.outputs) if part is not None and part.t.size else None
         return run.index, "failed", _first_line(exc), {}, trace
-    except OperatingPointError as exc:
-        return run.index, "no_rest_state", _first_line(exc), {}, None
-    except ValueError as exc:                # ParameterError, a controller's refused value
+    except ValueError as exc:
         return run.index, "bad_input", _first_line(exc), {}, None
     return run.index, "ok", "", reduce(res, spec.outputs), _trace(res, spec.outputs)
 
 
-def run_chunk(spec, indices, stop=None) -> list:
+def run_one(spec, run, cache=None):
+    """Make, simulate and reduce one run: (index, status, message, metrics, trace); `cache`
+    holds the plants and operating points (default: this process's)."""
+    job, refused = _prepare(spec, run, _CACHE if cache is None else cache, {})
+    return refused if job is None else _finish(spec, run, job)
+
+
+def batchable(spec) -> bool:
+    """True when the runs of `spec` can be computed in batches (no traces and no ``extra``,
+    which need each run's whole result)."""
+    return not spec.outputs.traces and spec.outputs.extra is None
+
+
+def run_chunk(spec, indices, stop=None, batch: bool | None = None) -> list:
     """Runs `indices` of `spec` in order (the unit of work of every engine); stops early,
-    between runs, when the event `stop` is set."""
-    out = []
+    between runs, when the event `stop` is set.
+
+    With `batch` (default: when :func:`batchable`), the compiled runs of the chunk are
+    computed together (:func:`workbench.simulate.batch.run_jobs`: one compiled call per
+    controller kernel, reference and model, no trace kept); the rows are the same, bit for
+    bit, as those of one :func:`workbench.simulate` per run."""
+    batch = batchable(spec) if batch is None else bool(batch)
+    refs: dict = {}
+    out, pending = [], []
     for i in indices:
         if stop is not None and stop.is_set():
             break
-        out.append(run_one(spec, spec.run(int(i))))
+        run = spec.run(int(i))
+        job, refused = _prepare(spec, run, _CACHE, refs)
+        if job is None:
+            out.append(refused)
+        elif batch and job.compiled:
+            out.append(None)
+            pending.append((len(out) - 1, run, job))
+        else:
+            out.append(_finish(spec, run, job))
+    if pending:
+        from ..simulate.batch import run_jobs
+        bounds = {id(r): segment_bounds(r) for _, r in refs.values()}
+        results = run_jobs([job for _, _, job in pending], spec.outputs, bounds)
+        for (k, run, _), o in zip(pending, results):
+            if o.status == "ok":
+                out[k] = (run.index, "ok", "", row_from(*o.arrays, spec.outputs), None)
+            else:
+                out[k] = (run.index, "failed", o.message, {}, None)
     return out

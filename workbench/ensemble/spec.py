@@ -59,7 +59,8 @@ import math
 import numpy as np
 
 from .._checks import integer, is_number, number, show
-from ..model.plant import DEFAULT_NSUB
+from ..options import ModelOptions
+from ..simulate.accuracy import DEFAULT_ACCURACY
 from ..params import ServoParams
 from ..reference import Reference, as_reference
 from .distributions import Distribution, distribution_from_dict
@@ -224,8 +225,8 @@ class Specification:
 
     def __init__(self, controller, *, controller_args=None, reference=None,
                  reference_args=None, base=None, t_end: float = 40.0, Ts: float = 1e-3,
-                 nsub: int = DEFAULT_NSUB, y0: float = 0.0, sensors=None, seed: int = 0,
-                 outputs=None):
+                 nsub: int | None = None, y0: float = 0.0, sensors=None, seed: int = 0,
+                 outputs=None, accuracy: float | None = None, model=None):
         from ..simulate.sensors import Sensors
         if not callable(controller):
             raise TypeError(f"controller must be a factory (a callable returning a "
@@ -248,7 +249,13 @@ class Specification:
         self.Ts = number("Ts", Ts, "s", positive=True)
         if self.Ts > self.t_end:
             raise ValueError(f"Ts must be <= t_end = {self.t_end:g} s, got {self.Ts:g}")
-        self.nsub = integer("nsub", nsub, minimum=1)
+        if nsub is not None and accuracy is not None:
+            raise ValueError(f"give nsub or accuracy, not both (got nsub = {show(nsub)} and "
+                             f"accuracy = {show(accuracy)})")
+        self.nsub = None if nsub is None else integer("nsub", nsub, minimum=1)
+        self.accuracy = None if nsub is not None else number(
+            "accuracy", DEFAULT_ACCURACY if accuracy is None else accuracy, "m", positive=True)
+        self.model = ModelOptions.coerce(model).check_params(self.base)
         self.y0 = number("y0", y0, "m")
         if not abs(self.y0) < self.base.y_max:
             raise ValueError(f"y0 must be inside the stroke (-{self.base.y_max:g}, "
@@ -339,7 +346,7 @@ class Specification:
                     controller=dict(factory=callable_name(self.controller),
                                     args=self.controller_args),
                     reference=rd, base=self.base.as_dict(), t_end=self.t_end, Ts=self.Ts,
-                    nsub=self.nsub, y0=self.y0,
+                    nsub=self.nsub, accuracy=self.accuracy, model=self.model.as_dict(), y0=self.y0,
                     sensors=None if self.sensors is None else
                     {k: v for k, v in self.sensors.settings.items() if k != "seed"},
                     seed=self.seed, outputs=self.outputs.as_dict())

@@ -24,7 +24,7 @@ from .._jit import template
 from .friction_common import held_at, pressure_force, sign, stop_gap, stop_mode
 
 __all__ = ["classify", "triggered", "gfun", "TEMPLATES", "lugre_nsub", "RK4_REAL_LIMIT",
-           "SubstepWarning", "check_substep", "SUBSTEP_MARGIN"]
+           "SubstepWarning", "check_substep", "SUBSTEP_MARGIN", "nsub_advice"]
 
 #: Bound by specialisation: the generated model module.
 model = None
@@ -117,6 +117,13 @@ def lugre_nsub(params, v_max: float, Ts: float = 1e-3, margin: float = 1.0) -> i
     slide = params.sigma0 * v_max / params.Fc * Ts * margin / -RK4_REAL_LIMIT
     pair = math.sqrt(params.sigma0 / params.mass) * Ts * margin / 2.6
     return max(1, math.ceil(max(slide, pair)))
+
+
+def nsub_advice(params, v_max: float, Ts: float) -> int:
+    """The law's advice to the accuracy budget (:mod:`workbench.simulate.accuracy`): the
+    substeps its bristles need up to the speed `v_max` [m/s], with the margin that
+    :func:`check_substep` keeps (:data:`SUBSTEP_MARGIN`)."""
+    return lugre_nsub(params, max(v_max, 1e-6) / SUBSTEP_MARGIN, Ts)
 
 
 class SubstepWarning(UserWarning):

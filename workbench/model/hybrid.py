@@ -24,7 +24,7 @@ import math
 from .._jit import template
 from .valve import saturate
 
-__all__ = ["advance", "rhs_at", "rhs_smooth", "TEMPLATES", "MAX_EVENTS", "ROOT_ITER",
+__all__ = ["advance", "march", "rhs_at", "rhs_smooth", "TEMPLATES", "MAX_EVENTS", "ROOT_ITER",
            "ROOT_TOL", "G_TOL"]
 
 #: Bound by specialisation: the generated model module and the friction law's guards.
@@ -34,7 +34,7 @@ triggered = None
 gfun = None
 
 #: The template functions of this module, in dependency order.
-TEMPLATES = ("rk4", "left", "g_event", "advance", "rhs_at", "rhs_smooth")
+TEMPLATES = ("rk4", "left", "g_event", "advance", "march", "rhs_at", "rhs_smooth")
 
 #: Switches located per substep at most.
 MAX_EVENTS = 16
@@ -143,6 +143,26 @@ def advance(x, u, p, Ts, nsub):
                 side = model.side_of(x, u)
                 c = model.consts(u, side, p)
     return x, nev
+
+
+@template(nogil=True)
+def march(x0, U, p, Ts, nsub, X):
+    """The sampled plant in open loop: ``x(k+1) = advance(x(k), U[k])`` from the state array
+    x0, each state after sample k into row k of X. Returns the samples done: fewer than
+    U.size when a state leaves the physical range (not finite, a pressure <= 0, past a
+    stop), whose row is then the last written."""
+    x = model.as_state(x0)
+    ym = 0.5 * p[model.I_stroke] * (1.0 + 1e-9)
+    for k in range(U.shape[0]):
+        x, _ = advance(x, U[k], p, Ts, nsub)
+        for q in range(model.NX):
+            X[k, q] = x[q]
+        for q in range(model.NX):
+            if not math.isfinite(x[q]):
+                return k
+        if not (x[2] > 0.0 and x[3] > 0.0 and abs(x[0]) <= ym):
+            return k
+    return U.shape[0]
 
 
 @template

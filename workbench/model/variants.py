@@ -68,6 +68,21 @@ def _with_key(text: str) -> str:
     return text.replace("MODEL_TAG = ", f"MODEL_KEY = {key!r}\nMODEL_TAG = ", 1)
 
 
+def _intact(text: str) -> bool:
+    """True when `text` is a generated module whose ``MODEL_KEY`` is the hash of the rest of
+    it (:func:`_with_key`): not truncated, not edited."""
+    marker = "MODEL_KEY = "
+    i = text.find(marker)
+    if i < 0:
+        return False
+    j = text.find("\n", i)
+    if j < 0:
+        return False
+    key = text[i + len(marker):j].strip().strip("'\"")
+    rest = text[:i] + text[j + 1:]
+    return hashlib.sha256(rest.encode()).hexdigest()[:16] == key
+
+
 def module(options=None):
     """The generated model module of `options` (the base model for None or all off)."""
     options = ModelOptions.coerce(options)
@@ -79,6 +94,12 @@ def module(options=None):
             return mod
         folder = variant_dir()
         path = folder / f"model_{options.tag.replace('-', '_')}.py"
+        if path.is_file() and not _intact(path.read_text(encoding="utf-8", errors="replace")):
+            import warnings
+            from .._numba_cache import CacheWarning
+            warnings.warn(f"workbench: the generated model {path} is not intact (truncated or "
+                          "edited); it is generated afresh", CacheWarning, stacklevel=2)
+            path.unlink()
         if not path.is_file():
             from ..codegen import generate_source
             folder.mkdir(parents=True, exist_ok=True)

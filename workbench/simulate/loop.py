@@ -25,12 +25,13 @@ import sys
 import numpy as np
 
 from .._jit import specialise, template
+from .._metrics_compiled import reduce_run
 from ..controllers.base import N_MEAS, is_builtin_kernel
 from ..model.valve import U_MAX, U_MIN, saturate
 from .sensors import measure
 
-__all__ = ["run", "compiled_loop", "run_python", "OK", "BAD_COMMAND", "BAD_STATE",
-           "kernel_is_builtin"]
+__all__ = ["run", "run_batch", "compiled_loop", "compiled_batch", "run_python", "OK",
+           "BAD_COMMAND", "BAD_STATE", "kernel_is_builtin"]
 
 #: Bound by specialisation: the generated model, its classify and advance, the controller.
 model = None
@@ -38,7 +39,7 @@ classify = None
 advance = None
 step = None
 
-TEMPLATES = ("state_ok", "run")
+TEMPLATES = ("state_ok", "run", "run_batch")
 
 OK, BAD_COMMAND, BAD_STATE = 0, 1, 2
 
@@ -95,6 +96,39 @@ def run(cp, cs, rec, x0, p, r, k0, Ts, nsub, sp, ss, noise, every, X, U, UR, M, 
     return n, OK, x
 
 
+@template(nogil=True)
+def run_batch(CP, CS, P, X0, NSUB, SP, SS, NOISE, r, t, Ts, bounds, bands, ss_fraction,
+              endstop, X, U, UR, M, E, REC, Z, e, STATUS, DONE, XEND, VMAX, OVERALL, SEG,
+              SEGB):
+    """Runs i = 0, 1, ... of one controller kernel on one reference, each reduced to its
+    metrics where it ran: row i of CP, CS (updated in place), P, X0, NSUB, SP, SS and NOISE
+    are run i's controller parameters and state, plant parameters, start state, substeps,
+    sensor parameters and lags and sensor noise; X, U, UR, M, E, REC, Z, e are scratch of the
+    run's length, reused by every run. Each run is :func:`run` over every sample of `r` (the
+    same arithmetic as one :func:`workbench.simulate`); a run that ends OK is reduced by
+    :func:`workbench._metrics_compiled.reduce_run` into OVERALL[i], SEG[i], SEGB[i], and
+    every run leaves its status, samples done, last state and peak |v| [m/s] in STATUS,
+    DONE, XEND and VMAX."""
+    nrec = REC.shape[1]
+    for i in range(CP.shape[0]):
+        rec = np.zeros(nrec)
+        for q in range(E.shape[0]):
+            E[q] = 0
+        done, status, x = run(CP[i], CS[i], rec, X0[i], P[i], r, 0, Ts, NSUB[i], SP[i], SS[i],
+                              NOISE[i], 1, X, U, UR, M, E, REC, Z)
+        STATUS[i] = status
+        DONE[i] = done
+        for q in range(model.NX):
+            XEND[i, q] = x[q]
+        vm = 0.0
+        for k in range(min(done, X.shape[0])):
+            vm = max(vm, abs(X[k, 1]))
+        VMAX[i] = vm
+        if status == OK:
+            reduce_run(t, r, X[:, 0], U, M, bounds, bands, ss_fraction, endstop, e,
+                       OVERALL[i], SEG[i], SEGB[i])
+
+
 def kernel_is_builtin(kernel) -> bool:
     """True for a kernel defined in the package and cached on disk (its loop can be too)."""
     return is_builtin_kernel(kernel)
@@ -103,24 +137,35 @@ def kernel_is_builtin(kernel) -> bool:
 _LOOPS: dict = {}
 
 
-def compiled_loop(kern, kernel):
-    """The loop :func:`run` specialised to the model numerics `kern`
-    (:func:`workbench.model.compiled.kernels`) and the controller kernel `kernel`."""
+def _specialised(kern, kernel):
+    """The templates of this module specialised to the model numerics `kern` and the
+    controller kernel `kernel` (memoised)."""
     builtin = kernel_is_builtin(kernel)
     key = (kern.tag, kernel if not builtin else
            f"{kernel.py_func.__module__}.{kernel.py_func.__qualname__}")
-    fn = _LOOPS.get(key)
-    if fn is None:
+    ns = _LOOPS.get(key)
+    if ns is None:
         if builtin:
             tag = f"{kern.tag}__{kernel.py_func.__module__.rsplit('.', 1)[-1]}_" \
                   f"{kernel.py_func.__qualname__}"
         else:
             tag = f"{kern.tag}__user{id(kernel)}"
-        fn = specialise(sys.modules[__name__], TEMPLATES,
+        ns = specialise(sys.modules[__name__], TEMPLATES,
                         {"model": kern.model, "classify": kern.classify,
-                         "advance": kern.advance, "step": kernel}, tag, cache=builtin).run
-        _LOOPS[key] = fn
-    return fn
+                         "advance": kern.advance, "step": kernel}, tag, cache=builtin)
+        _LOOPS[key] = ns
+    return ns
+
+
+def compiled_loop(kern, kernel):
+    """The loop :func:`run` specialised to the model numerics `kern`
+    (:func:`workbench.model.compiled.kernels`) and the controller kernel `kernel`."""
+    return _specialised(kern, kernel).run
+
+
+def compiled_batch(kern, kernel):
+    """:func:`run_batch` specialised like :func:`compiled_loop`."""
+    return _specialised(kern, kernel).run_batch
 
 
 def run_python(ctrl_step, kern, p, r, k0, x0, Ts, nsub, sp, ss, noise, every, X, U, UR, M, E,

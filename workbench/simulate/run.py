@@ -40,7 +40,8 @@ from .loop import BAD_COMMAND, OK, compiled_loop, run_python
 from .result import SimulationResult
 from .sensors import Sensors
 
-__all__ = ["simulate", "MAX_MEMORY", "estimate_memory"]
+__all__ = ["simulate", "prepare", "Job", "MAX_MEMORY", "estimate_memory", "check_after_run",
+           "failure_text", "CHUNK"]
 
 #: Default memory budget of a run's arrays [bytes]; ``simulate(max_memory=...)`` changes it.
 MAX_MEMORY = 2e9
@@ -109,9 +110,9 @@ def _command(name):
 
 
 def simulate(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e-3,
-             nsub: int = DEFAULT_NSUB, u0: float | None = None, *, sensors=None,
-             record_every: int = 1, max_memory: float = MAX_MEMORY,
-             model=None) -> SimulationResult:
+             nsub: int | None = None, u0: float | None = None, *, sensors=None,
+             record_every: int = 1, max_memory: float = MAX_MEMORY, model=None,
+             accuracy: float | None = None) -> SimulationResult:
     """Run the sampled closed loop.
 
     Parameters
@@ -132,8 +133,9 @@ def simulate(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e
         mid-stroke (:func:`operating_point`).
     Ts : float
         Sample time [s]. Default 1e-3.
-    nsub : int
-        RK4 substeps per sample. Default 3 (see the module's accuracy note).
+    nsub : int, optional
+        RK4 substeps per sample. Default 3 (see the module's accuracy note), or chosen by
+        `accuracy`.
     u0 : float, optional
         Command [V] the controller starts from. Default: the operating-point voltage.
     sensors : Sensors, optional
@@ -146,6 +148,10 @@ def simulate(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e
     model : ModelOptions or dict, optional
         The model (:class:`workbench.ModelOptions`) when `plant` is a ServoParams; for a
         Plant, it must be the plant's own model (or None).
+    accuracy : float, optional
+        A budget on the position error [m] instead of a substep count: nsub is the fewest
+        substeps whose error estimate is within it (:mod:`workbench.simulate.accuracy`;
+        ``1e-6`` m is enough for positioning to 0.05 mm). Give nsub or accuracy, not both.
 
     Returns
     -------
@@ -166,6 +172,122 @@ def simulate(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e
     >>> round(float(res.u[-1]), 3)   # 5.031 V + 8 V/m x 0.01 m: still stuck after 0.5 s
     5.111
     """
+    job = prepare(plant, controller, reference, t_end, x0, Ts, nsub, u0, sensors=sensors,
+                  record_every=record_every, max_memory=max_memory, model=model,
+                  accuracy=accuracy)
+    return job.execute()
+
+
+class Job:
+    """A run checked and packed, ready for the loop (:func:`prepare`); :meth:`execute` runs
+    it. The batch path (:mod:`workbench.simulate.batch`) runs many jobs of one controller
+    kernel in one compiled call."""
+
+    __slots__ = ("plant", "params", "controller", "compiled", "ref", "t", "r", "n", "every",
+                 "Ts", "nsub", "accuracy", "x0", "u0", "sensors", "kernel", "cp", "cs", "names",
+                 "t_end")
+
+    def meta(self) -> dict:
+        """The settings saved with the result."""
+        ctrl = getattr(self.controller, "settings", {"type": type(self.controller).__name__})
+        out = dict(version=__version__, params=self.params.as_dict(), controller=ctrl,
+                   reference=dict(name=self.ref.name, **self.ref.settings), Ts=self.Ts,
+                   nsub=int(self.nsub), t_end=self.t_end,
+                   x0=[float(v) for v in self.x0], u0=self.u0, record_every=self.every,
+                   sensors=self.sensors.settings, model=self.plant.options.as_dict())
+        if self.accuracy is not None:
+            out["accuracy"] = self.accuracy
+        return out
+
+    def noise_blocks(self):
+        """The sensor noise of the run, block by block as the loop draws it (None: ideal)."""
+        if self.sensors.ideal:
+            return None
+        src = self.sensors.noise_source()
+        return [src.block(min(self.n, k0 + CHUNK) - k0) for k0 in range(0, self.n, CHUNK)]
+
+    def execute(self) -> SimulationResult:
+        """Run the loop; the result, or the SimulationError of a run that left the physical
+        range."""
+        model, every, n = self.plant.model, self.every, self.n
+        rows = -(-n // every)
+        X = np.zeros((rows, model.NX))
+        U = np.zeros(rows)
+        UR = np.zeros(rows)
+        M = np.zeros(rows, dtype=np.int64)
+        E = np.zeros(rows, dtype=np.int64)
+        Z = np.zeros((rows if not self.sensors.ideal else 0, N_MEAS))
+        p, kern, Ts, nsub = self.plant.p, self.plant.kernels, self.Ts, self.nsub
+        sp, ss = self.sensors.pack(Ts, self.x0[2], self.x0[3], self.params.Ps)
+        blocks = self.noise_blocks()
+        no_noise = np.zeros((0, N_MEAS))
+        controller, r = self.controller, self.r
+        if self.compiled:
+            cp, cs = self.cp, self.cs.copy()
+            loop = compiled_loop(kern, self.kernel)
+            rec = np.zeros(len(self.names))
+            REC = np.zeros((rows, len(self.names)))
+        else:
+            call_reset(controller, self.u0, Ts)
+            recorded = {}
+            command = _command(type(controller).__name__)
+
+            def record(j, o):
+                if isinstance(o, tuple):
+                    for nm, val in o[1].items():
+                        recorded.setdefault(nm, np.full(rows, np.nan))[j] = val
+        x = self.x0
+        status, k_stop = OK, n
+        for b, k0 in enumerate(range(0, n, CHUNK)):
+            k1 = min(n, k0 + CHUNK)
+            noise = no_noise if blocks is None else blocks[b]
+            if self.compiled:
+                try:
+                    done, status, xs = loop(cp, cs, rec, x, p, r[k0:k1], k0, Ts, nsub, sp, ss,
+                                            noise, every, X, U, UR, M, E, REC, Z)
+                except IndexError as exc:       # only a user's kernel is bounds-checked
+                    raise kernel_index_error(type(controller).__name__, exc, cp, cs, rec) \
+                        from None
+            else:
+                done, status, xs = run_python(controller.step, kern, p, r[k0:k1], k0, x, Ts,
+                                              nsub, sp, ss, noise, every, X, U, UR, M, E, Z,
+                                              record, command)
+            x = np.array(xs)
+            if status != OK:
+                k_stop = k0 + done
+                break
+        if self.compiled:
+            internals = {nm: REC[:, i] for i, nm in enumerate(self.names)}
+        else:
+            internals = recorded
+        internals["u_raw"] = UR
+        res = SimulationResult(self.t[::every], r[::every], X, U, M, E, internals, self.meta(),
+                               state_names=model.STATE_NAMES, state_units=model.STATE_UNITS,
+                               meas=None if self.sensors.ideal else Z)
+        if status != OK:
+            raise _failure(res, status, k_stop, every, x, self.params, Ts, nsub, controller,
+                           self.plant)
+        check_after_run(self.plant, float(np.max(np.abs(res.v))) if res.t.size else 0.0, Ts,
+                        nsub)
+        return res
+
+
+def check_after_run(plant, v_peak: float, Ts: float, nsub: int) -> None:
+    """What the model's friction law checks of a finished run (LuGre: the bristles' substep,
+    from the run's peak speed `v_peak` [m/s])."""
+    if plant.model.FRICTION == "lugre":      # the bristles' RK4 limit: warn, the run is no error
+        from ..model.friction_lugre import check_substep
+        check_substep(plant.params, v_peak, Ts, nsub)
+
+
+def prepare(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e-3,
+            nsub: int | None = None, u0: float | None = None, *, sensors=None,
+            record_every: int = 1, max_memory: float = MAX_MEMORY, model=None,
+            accuracy: float | None = None, op=None, r=None) -> Job:
+    """Check and pack a run of :func:`simulate` (same arguments) into a :class:`Job`, without
+    running it. `op` (the plant's rest state at mid-stroke) and `r` (the reference at the
+    samples) may be given when they are known already (the ensembles compute them once per
+    rig and per reference)."""
     if isinstance(plant, ServoParams):
         plant = Plant(plant, model)
     elif not isinstance(plant, Plant):
@@ -177,7 +299,13 @@ def simulate(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e
     ref = as_reference(reference)
     t_end = number("t_end", t_end, "s", positive=True)
     Ts = number("Ts", Ts, "s", positive=True)
-    nsub = integer("nsub", nsub, minimum=1)
+    if accuracy is not None:
+        if nsub is not None:
+            raise ValueError(f"give nsub or accuracy, not both (got nsub = {show(nsub)} and "
+                             f"accuracy = {show(accuracy)})")
+        accuracy = number("accuracy", accuracy, "m", positive=True)
+    else:
+        nsub = integer("nsub", DEFAULT_NSUB if nsub is None else nsub, minimum=1)
     every = integer("record_every", record_every, minimum=1)
     max_memory = number("max_memory", max_memory, "bytes", positive=True)
     if sensors is None:
@@ -188,103 +316,61 @@ def simulate(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e
     if not compiled and not callable(getattr(controller, "step", None)):
         raise TypeError(f"controller must follow the compiled protocol (a kernel) or have "
                         f"step(r, meas) -> u, got {type(controller).__name__}")
-    params, model = plant.params, plant.model
+    params, mdl = plant.params, plant.model
     n_float = math.floor(t_end / Ts + 1e-9) + 1.0
     n_int_guess = len(getattr(controller, "internals", ())) + 1
-    need = estimate_memory(n_float, every, model.NX, n_int_guess, not sensors.ideal)
+    need = estimate_memory(n_float, every, mdl.NX, n_int_guess, not sensors.ideal)
     if need > max_memory:
         raise ValueError(f"the run would need about {need / 1e9:.3g} GB for "
                          f"{n_float:.4g} samples (t_end / Ts = {t_end:g} s / {Ts:g} s), more "
                          f"than max_memory = {max_memory / 1e9:.3g} GB: shorten t_end, "
                          f"record every N-th sample (record_every), or raise max_memory")
     n = int(n_float)
-    op = None
-    if x0 is None or u0 is None:
+    if (x0 is None or u0 is None or accuracy is not None) and op is None:
         op = plant.operating_point(0.0)
     x0 = op.x.copy() if x0 is None else plant.check_state(x0).copy()
-    if x0.shape != (model.NX,):
+    if x0.shape != (mdl.NX,):
         x0 = plant.check_state(x0)
     if abs(x0[0]) > params.y_max:
         raise ValueError(f"x0 position must be within +/-{params.y_max:g} m, got {x0[0]}")
     u0 = op.u if u0 is None else number("u0", u0, "V")
     t = np.arange(n) * Ts
-    r = ref(t)
+    if r is None or r.shape != t.shape:
+        r = ref(t)
     out = np.flatnonzero(np.abs(r) > params.y_max)
     if out.size:
         k = int(out[0])
         raise ValueError(f"reference {ref.name!r} must stay inside the stroke "
                          f"[-{params.y_max:g}, {params.y_max:g}] m, got {r[k]:g} m at "
                          f"t = {t[k]:g} s")
-    rows = -(-n // every)
-    p = plant.p
-    kern = plant.kernels
-    X = np.zeros((rows, model.NX))
-    U = np.zeros(rows)
-    UR = np.zeros(rows)
-    M = np.zeros(rows, dtype=np.int64)
-    E = np.zeros(rows, dtype=np.int64)
-    Z = np.zeros((rows if not sensors.ideal else 0, N_MEAS))
-    sp, ss = sensors.pack(Ts, x0[2], x0[3], params.Ps)
-    src = None if sensors.ideal else sensors.noise_source()
-    no_noise = np.zeros((0, N_MEAS))
+    if accuracy is not None:
+        from .accuracy import substeps
+        nsub = substeps(plant, Ts, accuracy, op.x)
+    job = Job()
+    job.plant, job.params, job.controller, job.compiled = plant, params, controller, compiled
+    job.ref, job.t, job.r, job.n, job.every, job.t_end = ref, t, r, n, every, t_end
+    job.Ts, job.nsub, job.accuracy, job.x0, job.u0, job.sensors = Ts, nsub, accuracy, x0, u0, \
+        sensors
+    job.kernel = job.cp = job.cs = None
+    job.names = ()
     if compiled:
-        kernel, cp, cs, names = check_compiled(controller, u0, Ts)
-        loop = compiled_loop(kern, kernel)
-        rec = np.zeros(len(names))
-        REC = np.zeros((rows, len(names)))
-    else:
-        call_reset(controller, u0, Ts)
-        names, recorded = (), {}
-        command = _command(type(controller).__name__)
+        job.kernel, job.cp, job.cs, job.names = check_compiled(controller, u0, Ts)
+    return job
 
-        def record(j, o):
-            if isinstance(o, tuple):
-                for nm, val in o[1].items():
-                    recorded.setdefault(nm, np.full(rows, np.nan))[j] = val
-    x = x0
-    status, k_stop = OK, n
-    for k0 in range(0, n, CHUNK):
-        k1 = min(n, k0 + CHUNK)
-        noise = no_noise if src is None else src.block(k1 - k0)
-        if compiled:
-            try:
-                done, status, xs = loop(cp, cs, rec, x, p, r[k0:k1], k0, Ts, nsub, sp, ss,
-                                        noise, every, X, U, UR, M, E, REC, Z)
-            except IndexError as exc:       # only a user's kernel is bounds-checked
-                raise kernel_index_error(type(controller).__name__, exc, cp, cs, rec) \
-                    from None
-        else:
-            done, status, xs = run_python(controller.step, kern, p, r[k0:k1], k0, x, Ts, nsub,
-                                          sp, ss, noise, every, X, U, UR, M, E, Z, record,
-                                          command)
-        x = np.array(xs)
-        if status != OK:
-            k_stop = k0 + done
-            break
-    if compiled:
-        internals = {nm: REC[:, i] for i, nm in enumerate(names)}
-    else:
-        internals = recorded
-    internals["u_raw"] = UR
-    ctrl_settings = getattr(controller, "settings", {"type": type(controller).__name__})
-    meta = dict(version=__version__, params=params.as_dict(), controller=ctrl_settings,
-                reference=dict(name=ref.name, **ref.settings), Ts=Ts, nsub=int(nsub),
-                t_end=t_end, x0=[float(v) for v in x0], u0=u0, record_every=every,
-                sensors=sensors.settings, model=plant.options.as_dict())
-    res = SimulationResult(t[::every], r[::every], X, U, M, E, internals, meta,
-                           state_names=model.STATE_NAMES, state_units=model.STATE_UNITS,
-                           meas=None if sensors.ideal else Z)
-    if status != OK:
-        raise _failure(res, status, k_stop, every, x, params, Ts, nsub, controller, plant)
-    if model.FRICTION == "lugre":      # the bristles' RK4 limit: warn, the run is no error
-        from ..model.friction_lugre import check_substep
-        check_substep(params, float(np.max(np.abs(res.v))) if res.t.size else 0.0, Ts, nsub)
-    return res
+
+def failure_text(status, k_stop, x, params, Ts, nsub, controller, plant, pressure):
+    """(message, cause, t [s]) of a run stopped at sample k_stop in the state x; `pressure`
+    [Pa] is the chamber pressure the resonance is taken at (the start's)."""
+    t_bad = k_stop * Ts
+    cause = _cause(status, params, Ts, nsub, pressure, controller)
+    what = ("the controller's command is not finite" if status == BAD_COMMAND
+            else "the state left the physical range")
+    return (f"simulation stopped at t = {t_bad:.6g} s: {what} "
+            f"({_state_text(plant.state_names, x)}); likely cause: {cause}", cause, t_bad)
 
 
 def _failure(res, status, k_stop, every, x, params, Ts, nsub, controller, plant):
     """The SimulationError of a run stopped at sample k_stop (the partial run attached)."""
-    t_bad = k_stop * Ts
     good = min(res.t.size, (k_stop - 1) // every + 1 if status != BAD_COMMAND
                else k_stop // every + (1 if k_stop % every else 0))
     partial = SimulationResult(res.t[:good], res.r[:good], res.x[:good], res.u[:good],
@@ -293,10 +379,7 @@ def _failure(res, status, k_stop, every, x, params, Ts, nsub, controller, plant)
                                state_names=res.state_names, state_units=res.state_units,
                                meas=None if res.meas is None else res.meas[:good])
     pressure = float(res.x[0, 2]) if res.t.size else params.Ps
-    cause = _cause(status, params, Ts, nsub, pressure, controller)
-    what = ("the controller's command is not finite" if status == BAD_COMMAND
-            else "the state left the physical range")
+    text, cause, t_bad = failure_text(status, k_stop, x, params, Ts, nsub, controller, plant,
+                                      pressure)
     state = dict(zip(plant.state_names, (float(v) for v in x)))
-    return SimulationError(f"simulation stopped at t = {t_bad:.6g} s: {what} "
-                           f"({_state_text(plant.state_names, x)}); likely cause: {cause}",
-                           t=t_bad, state=state, cause=cause, result=partial)
+    return SimulationError(text, t=t_bad, state=state, cause=cause, result=partial)
