@@ -131,7 +131,11 @@ def test_a_replaced_or_swapped_data_file_is_compiled_afresh_with_a_warning(tmp_p
     swapped, pass the import-time scan (they parse); their checksum files catch them before
     numba unpickles them: a warning each, the right answer, and the files rewritten."""
     env = dict(os.environ, WORKBENCH_CACHE_DIR=str(tmp_path))
+    env.pop("WORKBENCH_QUIET", None)
     first = _run(env, tmp_path)
+    # issue 19, item 13: a first compile says so, once, with what and about how long
+    assert first.stderr.count("workbench: compiling the simulator loop for IncrementalPID on "
+                              "the base model (first use on this machine: about") == 1
     data = sorted(tmp_path.rglob("*.nbc"))
     assert len(data) > 3 and all(Path(str(f) + nc.SUM_SUFFIX).exists() for f in data)
     loop = next(f for f in data if "run__base" in f.name)
@@ -146,7 +150,7 @@ def test_a_replaced_or_swapped_data_file_is_compiled_afresh_with_a_warning(tmp_p
     a.write_bytes(bb)
     b.write_bytes(ba)
     third = _run(env, tmp_path)
-    assert third.stdout == first.stdout
+    assert third.stdout == first.stdout and "workbench: compiling" not in third.stderr
     assert 1 <= third.stderr.count("CacheWarning") <= 2 and "replaced or swapped" in third.stderr
 
 

@@ -21,7 +21,9 @@ process (``cache=False``).
 """
 from __future__ import annotations
 
+import os
 import re
+import sys
 import types
 from types import SimpleNamespace
 
@@ -29,7 +31,7 @@ import numba
 
 from . import _numba_cache
 
-__all__ = ["jit", "template", "specialise"]
+__all__ = ["jit", "template", "specialise", "is_cached", "announce"]
 
 
 def jit(fn=None, **options):
@@ -107,3 +109,24 @@ def specialise(module, names, bindings: dict, tag: str, cache: bool = True) -> S
         glob[name] = d
         out[name] = d
     return SimpleNamespace(**out)
+
+
+def is_cached(fn) -> bool:
+    """True when the compiled function `fn` (a numba dispatcher) has an on-disk cache entry,
+    so that its first call loads machine code instead of compiling."""
+    cache_file = getattr(getattr(fn, "_cache", None), "_cache_file", None)
+    index = getattr(cache_file, "_index_path", None)
+    return bool(index) and os.path.exists(index)
+
+
+_ANNOUNCED: set = set()
+
+
+def announce(key, text: str) -> None:
+    """Print ``workbench: <text>`` on stderr once per process and `key`: a long compile or
+    generation is about to start, so that a first run does not sit silent for half a minute
+    (``WORKBENCH_QUIET=1`` silences it)."""
+    if key in _ANNOUNCED or os.environ.get("WORKBENCH_QUIET"):
+        return
+    _ANNOUNCED.add(key)
+    print(f"workbench: {text}", file=sys.stderr, flush=True)

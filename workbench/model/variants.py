@@ -102,6 +102,10 @@ def module(options=None):
             path.unlink()
         if not path.is_file():
             from ..codegen import generate_source
+            from .._jit import announce
+            announce(("variant", options.tag), f"generating the model {options.tag!r} from "
+                     "the symbolic model (first use on this machine: 10-30 s of sympy, then "
+                     "its compiled code; cached afterwards)")
             folder.mkdir(parents=True, exist_ok=True)
             atomic_write_text(path, _with_key(generate_source(options)))
         # named by the hash of its text: numba's disk cache of the integrator (tagged by the

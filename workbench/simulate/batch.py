@@ -111,7 +111,7 @@ def _run_group(group, bounds, bands, ss_fraction) -> list:
     OVERALL, SEG = np.zeros((m, N_OVERALL)), np.zeros((m, nseg, N_SEG))
     SEGB = np.zeros((m, nseg, bands.size, 2))
     endstop = kern.model.MODE_NAMES.index("endstop")
-    batch = compiled_batch(kern, j0.kernel)
+    batch = compiled_batch(kern, j0.kernel, type(j0.controller).__name__)
     try:
         batch(CP, CS, P, X0, NSUB, SP, SS, NOISE, j0.r, j0.t, j0.Ts, bounds, bands, ss_fraction,
               endstop, X, U, UR, M, E, REC, Z, e, STATUS, DONE, XEND, VMAX, OVERALL, SEG, SEGB)

@@ -24,14 +24,14 @@ import sys
 
 import numpy as np
 
-from .._jit import specialise, template
+from .._jit import announce, is_cached, specialise, template
 from .._metrics_compiled import reduce_run
 from ..controllers.base import N_MEAS, is_builtin_kernel
 from ..model.valve import U_MAX, U_MIN, saturate
 from .sensors import measure
 
 __all__ = ["run", "run_batch", "compiled_loop", "compiled_batch", "run_python", "OK",
-           "BAD_COMMAND", "BAD_STATE", "kernel_is_builtin"]
+           "BAD_COMMAND", "BAD_STATE", "kernel_is_builtin", "COMPILE_S"]
 
 #: Bound by specialisation: the generated model, its classify and advance, the controller.
 model = None
@@ -157,15 +157,39 @@ def _specialised(kern, kernel):
     return ns
 
 
-def compiled_loop(kern, kernel):
+#: Rough cold-compile times on a 2-core machine [s] (``python -m analysis bench`` measures
+#: them): the integrator and plant of a model, and one loop on top of them.
+COMPILE_S = dict(plant=25.0, loop=8.0, user=2.0)
+
+
+def _announce_compile(kern, kernel, fn, what: str, label=None) -> None:
+    """One line on stderr before the first call of `fn` compiles it (what, roughly how long)."""
+    name = label or kernel.py_func.__qualname__
+    model = "the base model" if kern.tag == "base" else f"the model {kern.tag.split('_')[0]!r}"
+    if not kernel_is_builtin(kernel):
+        announce((kern.tag, id(kernel), what), f"compiling the {what} for your controller "
+                 f"{name} on {model} (about {COMPILE_S['user']:.0f} s, once per process)")
+    elif not is_cached(fn):
+        secs = COMPILE_S["loop"] + (0.0 if is_cached(kern.advance) else COMPILE_S["plant"])
+        announce((kern.tag, name, what), f"compiling the {what} for {name} on {model} "
+                 f"(first use on this machine: about {secs:.0f} s on 2 cores; cached "
+                 "afterwards)")
+
+
+def compiled_loop(kern, kernel, label=None):
     """The loop :func:`run` specialised to the model numerics `kern`
-    (:func:`workbench.model.compiled.kernels`) and the controller kernel `kernel`."""
-    return _specialised(kern, kernel).run
+    (:func:`workbench.model.compiled.kernels`) and the controller kernel `kernel` (`label`:
+    the controller's name, for the line printed before a first compile)."""
+    fn = _specialised(kern, kernel).run
+    _announce_compile(kern, kernel, fn, "simulator loop", label)
+    return fn
 
 
-def compiled_batch(kern, kernel):
+def compiled_batch(kern, kernel, label=None):
     """:func:`run_batch` specialised like :func:`compiled_loop`."""
-    return _specialised(kern, kernel).run_batch
+    fn = _specialised(kern, kernel).run_batch
+    _announce_compile(kern, kernel, fn, "batch loop", label)
+    return fn
 
 
 def run_python(ctrl_step, kern, p, r, k0, x0, Ts, nsub, sp, ss, noise, every, X, U, UR, M, E,

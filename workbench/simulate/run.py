@@ -224,7 +224,7 @@ class Job:
         controller, r = self.controller, self.r
         if self.compiled:
             cp, cs = self.cp, self.cs.copy()
-            loop = compiled_loop(kern, self.kernel)
+            loop = compiled_loop(kern, self.kernel, type(controller).__name__)
             rec = np.zeros(len(self.names))
             REC = np.zeros((rows, len(self.names)))
         else:
