@@ -567,6 +567,59 @@ def test_real_signal_during_a_run(tmp_path, signum, status, text):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv"]
 
 
+#: A console script as pip writes it for ``workbench = "workbench.cli:main"``.
+_CONSOLE_SCRIPT = """import re
+import sys
+from workbench.cli import main
+if __name__ == '__main__':
+    sys.argv[0] = re.sub(r'(-script\\.pyw|\\.exe)?$', '', sys.argv[0])
+    sys.exit(main())
+"""
+#: Sends this process a signal the moment the import of `workbench` asks for numpy, i.e. while
+#: the package is still importing (deterministic, unlike a timer).
+_SIGNAL_DURING_IMPORT = """import os, signal, sys
+class _Hook:
+    def find_spec(self, name, path=None, target=None):
+        if name == "numpy" and "workbench" in sys.modules:
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), signal.{sig})
+        return None
+sys.meta_path.insert(0, _Hook())
+"""
+
+
+@posix_only
+@pytest.mark.parametrize("signum, status, text", [("SIGINT", 130, "workbench: interrupted\n"),
+                                                  ("SIGTERM", -signal.SIGTERM, "")])
+def test_a_signal_while_the_command_imports_the_package_is_no_traceback(tmp_path, signum,
+                                                                          status, text):
+    """Ctrl-C in the first second, while Python still imports numpy, numba and the compiled
+    model for `workbench.cli:main`: one line and exit status 130 (it was a 28-line traceback);
+    SIGTERM kills quietly as it always did."""
+    (tmp_path / "hook").mkdir()
+    (tmp_path / "hook" / "sitecustomize.py").write_text(_SIGNAL_DURING_IMPORT.format(sig=signum))
+    script = tmp_path / "workbench"
+    script.write_text(_CONSOLE_SCRIPT)
+    env = dict(os.environ, PYTHONPATH=str(tmp_path / "hook"))
+    proc = subprocess.run([sys.executable, str(script), "params", "--out", "-"], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert (proc.returncode, proc.stderr, proc.stdout) == (status, text, "")
+    # the same script, undisturbed, runs the command
+    ok = subprocess.run([sys.executable, str(script), "params", "--out", "-"],
+                        capture_output=True, text=True, timeout=300)
+    assert ok.returncode == 0 and ok.stdout.startswith("# workbench ServoParams"), ok.stderr
+
+
+def test_importing_the_library_leaves_ctrl_c_alone():
+    """The start-up guard is for the command only: a program that imports workbench keeps
+    Python's KeyboardInterrupt."""
+    code = ("import signal, workbench; "
+            "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300)
+    assert out.stdout == "True\n", out.stderr
+
+
 class _SignalsInAFinalizer:
     """An object whose finalizer receives the signal: Python runs the handler inside
     ``__del__``, where an exception is "ignored" (printed and dropped)."""

@@ -3,11 +3,13 @@
 SI units inside, absolute pressures. ``docs/model.md`` documents the model and its reading of
 the paper.
 """
-from __future__ import annotations
+from ._startup import guard as _guard_command_start
+
+_guard_command_start()                  # Ctrl-C while the `workbench` command starts
 
 __version__ = "0.1.0"
 
-from ._numba_cache import configure as _configure_numba_cache
+from ._numba_cache import configure as _configure_numba_cache  # noqa: E402
 
 _configure_numba_cache()
 

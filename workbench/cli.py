@@ -13,6 +13,7 @@ Examples::
     workbench calibrate data.csv --param C --param mass --param Fdf --bound mass 0.2 2
     workbench sweep spec.toml --out results.csv --engine local --workers 2
     workbench sweep --example > spec.toml
+    workbench sweep spec.toml --out results.csv --allow-module mypkg.factories
     workbench calibrate data.csv --controller positional --kp 1300 --plot fit.pdf
 
 The controllers by name (``--controller``, ``--kp/--ki/--kd``) and from a TOML file
@@ -20,10 +21,17 @@ The controllers by name (``--controller``, ``--kp/--ki/--kd``) and from a TOML f
 replays the record with the controller the rig ran (default the Table 4 PID). A figure is
 written only where ``--plot`` says, in the format its extension names (.png, .svg, .pdf).
 
+A sweep specification names controllers and references from the workbench's catalogues; a
+``"module:factory"`` controller imports that module, which **runs its code**, so ``sweep``
+refuses it unless the module is named with ``--allow-module`` (repeatable; the standard library
+and the workbench itself are refused even then, see :mod:`workbench.ensemble.config`).
+
 Every problem is reported as one line on stderr (``--debug``, before the command, shows the
 traceback as well). Exit status: 0 done; 2 bad arguments, unreadable files, invalid parameters
-or no rest state; 1 a simulation that left the physical state space, or an internal error;
-130 interrupted (Ctrl-C); 143 terminated (SIGTERM).
+or no rest state; 1 a simulation that left the physical state space, a sweep in which no run
+finished (the results are written all the same; the line names the first failure), or an
+internal error; 130 interrupted (Ctrl-C, also while the command is still starting); 143
+terminated (SIGTERM).
 
 Arguments are checked before any work: numbers and their ranges, the run's size, the input files,
 and every output destination (its folder exists and takes new files, the name fits the file
@@ -48,7 +56,7 @@ import signal
 import sys
 import threading
 
-__all__ = ["main", "CLIError", "T_END_MAX", "TS_MAX", "MAX_RECORDED", "MAX_STEPS"]
+__all__ = ["main", "CLIError", "CLIFailure", "T_END_MAX", "TS_MAX", "MAX_RECORDED", "MAX_STEPS"]
 
 #: The --out value that means standard output.
 STDOUT = "-"
@@ -71,13 +79,18 @@ outputs: written to a temporary name and renamed, so a failed or interrupted run
 partial file; a replaced file keeps its permission bits; a symbolic link is written through
 (its target is replaced, the link stays); /dev/null is accepted; folders and other special
 files are refused, and so is an output that is the same file as an input or another output.
-exit status: 0 done, 2 bad input, 1 simulation failed or internal error, 130 Ctrl-C,
-143 SIGTERM.
+exit status: 0 done, 2 bad input, 1 simulation failed (sweep: no run finished, the results
+written all the same) or internal error, 130 Ctrl-C, 143 SIGTERM.
 """
 
 
 class CLIError(Exception):
     """A user error: reported as one line, exit status 2."""
+
+
+class CLIFailure(Exception):
+    """The work ran but did not succeed (a sweep in which no run finished): one line, exit
+    status 1."""
 
 
 class _Terminated(BaseException):
@@ -550,7 +563,12 @@ def _add_sweep_parser(sub):
         "sweep", help="run an ensemble (grid, Monte-Carlo, cases) from a TOML specification",
         description="Run every run of an ensemble specification (TOML; see --example and "
                     "workbench.ensemble) and write one row per run (inputs, metrics, status) "
-                    "as CSV or Parquet.")
+                    "as CSV or Parquet. A specification names workbench controllers by "
+                    "catalogue names (pid, rbf, positional, ..., IncrementalPID, "
+                    "IncrementalPID.table4); a \"module:factory\" controller imports that "
+                    "module, which RUNS ITS CODE, and is refused unless the module is named "
+                    "with --allow-module. Exit status 1 when no run finished (the results are "
+                    "written all the same).")
     w.add_argument("spec", nargs="?", help="TOML specification file")
     w.add_argument("--example", action="store_true",
                    help="print the shipped example specification and exit")
@@ -564,6 +582,10 @@ def _add_sweep_parser(sub):
                    help="threads or processes (default: the number of cores)")
     w.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress bar (default: when stderr is a terminal)")
+    w.add_argument("--allow-module", action="append", default=[], metavar="MODULE",
+                   help="let the specification import MODULE for a \"MODULE:factory\" "
+                        "controller (repeatable). Importing RUNS THE MODULE'S CODE: name only "
+                        "modules you trust; standard-library modules are refused")
     return w
 
 
@@ -592,22 +614,35 @@ def _sweep(args) -> str:
             raise CLIError("--engine dask needs dask.distributed: pip install "
                            "'workbench[cluster]'") from None
     from .ensemble import run_ensemble
-    from .ensemble.config import load_spec
+    from .ensemble.config import check_allow_modules, load_spec, spec_inputs
     from .ensemble.results import check_path
+    try:
+        allow = check_allow_modules(args.allow_module)
+    except ValueError as exc:
+        raise CLIError(f"--allow-module {str(exc).partition(': ')[2]}") from None
     _input_file("spec", args.spec, "specification file")
     try:
         check_path(args.out)
     except ValueError as exc:
         raise CLIError(f"--out {_q(args.out)}: {exc}") from None
-    _check_files([("--out", args.out)], [("spec", args.spec)])
-    spec = load_spec(args.spec)
-    res = run_ensemble(spec, engine=args.engine, workers=args.workers,
-                       scheduler=args.scheduler, progress=args.progress, out=args.out)
+    _check_files([("--out", args.out)], [("spec", args.spec)] + spec_inputs(args.spec))
+    spec = load_spec(args.spec, allow_modules=allow)
+    try:
+        res = run_ensemble(spec, engine=args.engine, workers=args.workers,
+                           scheduler=args.scheduler, progress=args.progress, out=args.out)
+    except MemoryError:
+        raise CLIFailure(f"out of memory: the results of {spec.n_runs} runs do not fit "
+                         f"({_MEMORY_ADVICE['sweep']})") from None
     counts = res.frame["status"].value_counts()
     done = ", ".join(f"{int(counts[s])} {s}" for s in counts.index)
     e = res.engine
-    return (f"wrote {args.out} ({len(res.frame)} runs: {done}; {e['engine']} engine, "
+    line = (f"wrote {args.out} ({len(res.frame)} runs: {done}; {e['engine']} engine, "
             f"{e['workers']} workers, {e['seconds']:.1f} s)")
+    if "ok" not in counts.index:
+        first = res.frame.iloc[0]
+        raise CLIFailure(f"no run finished ({done}); the first, run {int(first['run'])}: "
+                         f"{first['status']}: {first['message']}; {line}")
+    return line
 
 
 # ---------------------------------------------------------------- entry point
@@ -671,6 +706,12 @@ class _Signals:
         return False
 
 
+#: What needs less memory, per command (a MemoryError without a message of its own).
+_MEMORY_ADVICE = dict(simulate="a shorter --t-end or --record-every N needs less",
+                      calibrate="a shorter record needs less",
+                      sweep="fewer runs need less: a smaller n, fewer grid values or cases")
+
+
 def main(argv=None) -> int:
     """Entry point of the ``workbench`` command; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -687,6 +728,7 @@ def main(argv=None) -> int:
             pass
         return status
 
+    args = None
     from .errors import SimulationError
     with _Signals():
         try:
@@ -714,11 +756,13 @@ def main(argv=None) -> int:
             return fail(143, "terminated")
         except CLIError as exc:
             return fail(2, f"error: {exc}")
+        except CLIFailure as exc:
+            return fail(1, f"error: {exc}")
         except SimulationError as exc:
             return fail(1, f"error: {_first_line(exc)} (no output written)")
         except MemoryError:
-            return fail(1, "error: out of memory (a shorter --t-end or --record-every N "
-                           "needs less)")
+            why = _MEMORY_ADVICE.get(getattr(args, "command", None))
+            return fail(1, f"error: out of memory{f' ({why})' if why else ''}")
         except OSError as exc:
             return fail(2, f"error: {_os_text(exc)}")
         except (ValueError, TypeError) as exc:   # ParameterError, RigDataError, ... included

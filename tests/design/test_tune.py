@@ -186,3 +186,81 @@ def test_bad_input(kw, exc, match):
     args.update(kw)
     with pytest.raises(exc, match=match):
         tune(args.pop("factory"), args.pop("bounds"), **args)
+
+
+# ------------------------------------------------------------------ engines and objectives that fail
+def _tiny(**kw):
+    args = dict(seed=3, maxiter=1, popsize=2, t_end=1.0, margins=False)
+    args.update(kw)
+    return tune(factory, BOUNDS, **args)
+
+
+def fewer(cost, X):
+    return [0.1] * (len(X) - 1)
+
+
+def more(cost, X):
+    return [0.1] * (len(X) + 1)
+
+
+def one_number(cost, X):
+    return 0.1
+
+
+def words(cost, X):
+    return ["good"] * len(X)
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("engine, exc, match", [
+    (fewer, ValueError, r"engine 'fewer' returned 5 costs for 6 candidates \(one cost per "
+                        r"candidate"),
+    (more, ValueError, r"engine 'more' returned 7 costs for 6 candidates"),
+    (one_number, TypeError, r"engine 'one_number' must return a sequence of 6 costs, got "
+                            r"float$"),
+    (words, TypeError, r"engine 'words' must return a sequence of 6 costs \(numbers\), got "
+                       r"list"),
+], ids=["fewer", "more", "one number", "words"])
+def test_an_engine_returning_the_wrong_costs_is_named_with_the_counts(engine, exc, match):
+    with pytest.raises(exc, match=match) as info:
+        _tiny(engine=engine)
+    assert "map-like callable" not in str(info.value)        # not scipy's internal message
+
+
+def test_an_engines_nan_cost_counts_as_a_failed_candidate_not_as_the_best():
+    def some_nan(cost, X):                  # the first candidate of every batch: NaN
+        return [math.nan] + [cost(x) for x in X[1:]]
+    res = _tiny(engine=some_nan)
+    assert math.isfinite(res.cost) and res.cost < tune_module().FAILED
+
+
+def tune_module():
+    return sys.modules["workbench.design.tune"]
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("how", ["nan objective", "nan engine", "every run fails"])
+def test_a_search_without_an_admissible_candidate_raises_instead_of_reporting_success(
+        how, monkeypatch):
+    kw = {}
+    if how == "nan objective":
+        kw["objective"] = lambda res: math.nan
+    elif how == "nan engine":
+        kw["engine"] = lambda cost, X: [math.nan] * len(X)
+    else:
+        def simulate(*a, **k):
+            raise wb.SimulationError("left the state space")
+        monkeypatch.setattr(sys.modules["workbench.simulate"], "simulate", simulate)
+    with pytest.raises(ValueError, match=r"tune found no admissible candidate: all 12 simulated "
+                                         r"candidates failed \(a run left the physical state "
+                                         r"space, or the objective or the engine gave a cost "
+                                         r"that is not finite\) and 0 missed the margins"):
+        _tiny(**kw)
+
+
+def test_a_search_in_which_every_candidate_misses_the_margins_says_so():
+    res = tune(factory, [(3.55, 3.65), (0.0, 1.0), (-1.0, 0.0)], seed=0, maxiter=1, popsize=2,
+               t_end=4.0)
+    assert res.simulations == 0 and res.cost > REJECTED
+    assert res.message.startswith("no candidate met the margin constraint (GM >= 6 dB, PM >= "
+                                  "45 deg): x is the one that misses it least; ")

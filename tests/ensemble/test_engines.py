@@ -197,11 +197,15 @@ def test_cancelled_process_ensemble_terminates_its_processes(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_an_error_in_the_users_factory_stops_the_ensemble():
+def test_an_error_in_the_users_factory_is_a_row_with_its_message_not_an_aborted_ensemble():
     def broken(kp):
-        raise TypeError("broken factory")
-    with pytest.raises(TypeError, match="broken factory"):
-        wb.run_ensemble(Grid(broken, gains={"kp": [1.0, 2.0]}, t_end=0.1), engine="threads")
+        if kp > 1.5:
+            raise RuntimeError("broken factory")
+        raise TypeError("kp of the wrong kind")
+    res = wb.run_ensemble(Grid(broken, gains={"kp": [1.0, 2.0]}, t_end=0.1), engine="threads")
+    assert res.frame["status"].tolist() == ["bad_input", "failed"]
+    assert res.frame["message"].tolist() == [
+        "kp of the wrong kind", "the controller factory raised RuntimeError: broken factory"]
 
 
 def test_operating_points_are_cached_per_parameter_set(monkeypatch):

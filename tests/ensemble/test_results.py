@@ -216,3 +216,184 @@ def test_sweep_bad_input_exits_2_with_one_line_before_any_run(spec_file, tmp_pat
     after = sorted(p.name for p in tmp_path.iterdir() if p.suffix not in (".toml",))
     assert after == [n for n in before if not n.endswith(".toml")]
     assert not os.path.exists(tmp_path / "r.csv")
+
+
+# ------------------------------------------------------------------ damaged results files
+@pytest.fixture(scope="module")
+def saved_csv(grid_result, tmp_path_factory):
+    path = tmp_path_factory.mktemp("saved") / "runs.csv"
+    save(grid_result.frame, path)
+    return path.read_bytes()
+
+
+def _damage(data: bytes, how: str) -> bytes:
+    lines = data.split(b"\n")
+    head = next(i for i, ln in enumerate(lines) if ln.startswith(b"run,"))
+    if how == "cut mid-row":
+        return data[:-40]
+    if how == "a row deleted":
+        return b"\n".join(lines[:head + 3] + lines[head + 4:])
+    if how == "status column removed":
+        import csv
+        import io
+        rows = list(csv.reader(io.StringIO(b"\n".join(lines[head:]).decode())))
+        buf = io.StringIO()
+        csv.writer(buf, lineterminator="\n").writerows(r[:-2] + r[-1:] for r in rows if r)
+        return b"\n".join(lines[:head]) + b"\n" + buf.getvalue().encode()
+    if how == "a cell added":
+        lines[head + 3] += b",1.0"
+        return b"\n".join(lines)
+    if how == "abc in a metric":
+        cells = lines[head + 2].split(b",")
+        cells[4] = b"abc"
+        lines[head + 2] = b",".join(cells)
+        return b"\n".join(lines)
+    if how == "not UTF-8":
+        return data.replace(b",ok,", b",\xff\xfe,", 1)
+    if how == "rows swapped":
+        lines[head + 1], lines[head + 2] = lines[head + 2], lines[head + 1]
+        return b"\n".join(lines)
+    if how == "status edited":
+        return data.replace(b",ok,", b",okay,", 1)
+    raise KeyError(how)
+
+
+DAMAGES = [
+    ("cut mid-row", r"runs\.csv: line 17: the file ends in the middle of a row \(cut off"),
+    ("a row deleted", r"runs\.csv: 11 rows, but its specification has n_runs = 12"),
+    ("status column removed", r"runs\.csv: no 'status' column \(found: "),
+    ("abc in a metric", r"runs\.csv: line 7, column 'iae_m_s': 'abc' is not a number"),
+    ("not UTF-8", r"runs\.csv: line 6: not UTF-8 text \(byte 0xff\)"),
+    ("a cell added", r"runs\.csv: line 8: 33 cells, the header has 32 \(an edited or damaged"),
+    ("rows swapped", r"runs\.csv: line 6: run 1, expected 0 \(the rows are the runs 0, 1, 2"),
+    ("status edited", r"runs\.csv: line \d+: status 'okay' is not one of ok, failed, "),
+]
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("how, message", DAMAGES, ids=[h for h, _ in DAMAGES])
+def test_load_refuses_a_damaged_csv_naming_the_file_and_the_line(saved_csv, tmp_path, how,
+                                                                 message):
+    path = tmp_path / "runs.csv"
+    path.write_bytes(_damage(saved_csv, how))
+    with pytest.raises(ValueError, match=message):
+        load(path)
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("how, message", [
+    ("a row deleted", r"runs\.parquet: 11 rows, but its specification has n_runs = 12"),
+    ("status column removed", r"runs\.parquet: no 'status' column"),
+    ("abc in a metric", r"runs\.parquet: row 3, column 'iae_m_s': 'abc' is not a number"),
+    ("rows swapped", r"runs\.parquet: row 0: run 1, expected 0"),
+], ids=["a row deleted", "status column removed", "abc in a metric", "rows swapped"])
+def test_load_refuses_a_damaged_parquet_file(grid_result, tmp_path, how, message):
+    pq = pytest.importorskip("pyarrow.parquet")
+    path = tmp_path / "runs.parquet"
+    save(grid_result.frame, path)
+    table = pq.read_table(path)
+    df, md = table.to_pandas(), table.schema.metadata
+    if how == "a row deleted":
+        df = df.drop(index=5)
+    elif how == "status column removed":
+        df = df.drop(columns="status")
+    elif how == "abc in a metric":
+        df["iae_m_s"] = df["iae_m_s"].astype(str)
+        df.loc[3, "iae_m_s"] = "abc"
+    else:
+        df = df.iloc[[1, 0] + list(range(2, len(df)))]
+    import pyarrow as pa
+    pq.write_table(pa.Table.from_pandas(df, preserve_index=False).replace_schema_metadata(md),
+                   path)
+    with pytest.raises(ValueError, match=message):
+        load(path)
+
+
+@pytest.mark.bad_input
+def test_save_refuses_a_frame_with_rows_missing(grid_result, tmp_path):
+    with pytest.raises(ValueError, match=r"the frame: 4 rows, but its specification has "
+                                         r"n_runs = 12"):
+        save(grid_result.frame.iloc[:4], tmp_path / "runs.csv")
+    assert list(tmp_path.iterdir()) == []
+    save(grid_result.frame[["run", "kp", "iae_m_s", "status"]], tmp_path / "cols.csv")
+    assert load(tmp_path / "cols.csv").columns.tolist() == ["run", "kp", "iae_m_s", "status"]
+
+
+# ------------------------------------------------------------------ sweep: files and outcomes
+@pytest.mark.bad_input
+@pytest.mark.parametrize("where", ["same folder", "absolute"])
+def test_sweep_out_cannot_replace_the_specifications_parameter_file(tmp_path, capsys,
+                                                                     no_runs, where):
+    rig = tmp_path / "rig.csv"                      # a parameter file (TOML) named .csv
+    assert main(["params", "--out", str(rig)]) == 0
+    before = rig.read_bytes()
+    spec = tmp_path / "spec.toml"
+    name = "rig.csv" if where == "same folder" else str(rig)
+    spec.write_text(f'kind = "grid"\nt_end = 0.1\n[params]\nfile = "{name}"\n[controller]\n'
+                    'type = "pid"\n')
+    capsys.readouterr()
+    assert main(["sweep", str(spec), "--out", str(rig)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--out and [params] file are the same file" in err, err
+    assert str(rig) in err and "the output would replace an input" in err
+    assert rig.read_bytes() == before
+
+
+def test_a_sweep_in_which_no_run_finishes_exits_1_and_still_writes_the_results(tmp_path,
+                                                                              capsys):
+    spec = tmp_path / "spec.toml"
+    spec.write_text('kind = "grid"\nt_end = 0.2\n[controller]\ntype = "pid"\n[reference]\n'
+                    'type = "pulse"\namplitude = nan\n[grid.gains]\nkp = [4.0, 8.0]\n')
+    out = tmp_path / "r.csv"
+    assert main(["sweep", str(spec), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert err.startswith("workbench: error: no run finished (2 bad_input); the first, run 0: "
+                          "bad_input: amplitude must be finite [m], got nan; wrote "), err
+    assert load(out)["status"].tolist() == ["bad_input", "bad_input"]
+
+
+@pytest.mark.bad_input
+def test_a_sweep_too_long_to_hold_is_refused_before_any_run_with_advice_it_can_follow(
+        tmp_path, capsys, no_runs):
+    spec = tmp_path / "spec.toml"
+    spec.write_text('kind = "grid"\nt_end = 1e9\n[controller]\ntype = "pid"\n')
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "r.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "1e+12 samples per run" in err and "shorten t_end or lengthen Ts" in err, err
+    assert "record_every" not in err and "max_memory" not in err
+
+
+@pytest.mark.bad_input
+def test_a_sweep_of_10_to_the_12_runs_advises_fewer_runs(tmp_path, capsys):
+    spec = tmp_path / "spec.toml"
+    spec.write_text('kind = "montecarlo"\nn = 1000000000000\n[controller]\n'
+                    'type = "IncrementalPID.table4"\n[draws]\n'
+                    'mass = {dist = "uniform", lo = 0.3, hi = 1.0}\n')
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "r.csv")]) == 1
+    err = capsys.readouterr().err
+    assert err == ("workbench: error: out of memory: the results of 1000000000000 runs do not "
+                   "fit (fewer runs need less: a smaller n, fewer grid values or cases)\n")
+    assert not (tmp_path / "r.csv").exists()
+
+
+def test_a_controller_factory_that_raises_is_a_row_and_the_sweep_says_so(tmp_path, capsys,
+                                                                         monkeypatch):
+    name = f"wb_failing_{tmp_path.name.replace('-', '_')}"
+    (tmp_path / f"{name}.py").write_text("def make(kp):\n    raise RuntimeError('no gains "
+                                        "for kp = %g' % kp)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    spec = tmp_path / "spec.toml"
+    spec.write_text(f'kind = "grid"\nt_end = 0.2\n[controller]\ntype = "{name}:make"\n'
+                    '[grid.gains]\nkp = [4.0, 8.0]\n')
+    out = tmp_path / "r.csv"
+    try:
+        assert main(["sweep", str(spec), "--out", str(out), "--allow-module", name]) == 1
+    finally:
+        import sys
+        sys.modules.pop(name, None)
+    err = capsys.readouterr().err
+    assert "internal error" not in err and err.count("\n") == 1, err
+    assert ("no run finished (2 failed); the first, run 0: failed: the controller factory "
+            "raised RuntimeError: no gains for kp = 4; wrote") in err, err
+    assert load(out)["status"].tolist() == ["failed", "failed"]

@@ -23,12 +23,19 @@ A specification names a controller (one of the names above, or a class name such
     kp = 1200.0                # [V/m]
     ki = 100.0                 # [V/(m s)]
 
+These names are the whole catalogue a specification file can reach (:func:`factory`): the
+names of :data:`NAMES`, the classes of :data:`CLASSES` and their preset constructors listed in
+:data:`PRESETS` (``"IncrementalPID.table4"``). Nothing else is looked up, so a file cannot
+name an arbitrary function.
+
 Examples
 --------
 >>> make("pid", kp=20.0)
 IncrementalPID(kp=20, ki=1e-05, kd=0.0001)
 >>> from_spec({"type": "IncrementalPID", "kp": 8.0, "ki": 0.0, "kd": 0.0})
 IncrementalPID(kp=8, ki=0, kd=0)
+>>> factory("pid")(kp=20.0), factory("IncrementalPID.table6")()
+(IncrementalPID(kp=20, ki=1e-05, kd=0.0001), IncrementalPID(kp=30, ki=1e-05, kd=0.0001))
 """
 from __future__ import annotations
 
@@ -38,13 +45,15 @@ from pathlib import Path
 
 from .._checks import show
 from .force_cascade import ForceCascade
+from .openloop import OpenLoop
 from .pid import IncrementalPID
 from .positional_pid import PositionalPID
 from .rbf import RBFTunedPID
 from .sliding_mode import SlidingMode
 from .state_feedback import StateFeedback
 
-__all__ = ["NAMES", "CLASSES", "make", "from_spec", "load", "describe"]
+__all__ = ["NAMES", "CLASSES", "PRESETS", "make", "from_spec", "load", "describe", "factory",
+           "catalogue"]
 
 #: name -> (class, preset constructor, description)
 NAMES = {
@@ -59,7 +68,18 @@ NAMES = {
     "lqr": (StateFeedback, "lqr", "PVA + I state feedback, LQR design"),
 }
 #: Class name -> class, for specifications that give every argument.
-CLASSES = {c.__name__: c for c, _, _ in NAMES.values()}
+CLASSES = {c.__name__: c for c in (IncrementalPID, RBFTunedPID, PositionalPID, ForceCascade,
+                                   SlidingMode, StateFeedback, OpenLoop)}
+#: Class name -> the preset constructors (classmethods) a specification may name as
+#: ``"Class.preset"``: an explicit list, nothing else of a class is reachable by name.
+PRESETS = {
+    "IncrementalPID": ("table4", "table6"),
+    "RBFTunedPID": ("table5", "table6", "book"),
+    "PositionalPID": ("reported", "tuned"),
+    "ForceCascade": ("hand", "tuned"),
+    "SlidingMode": ("design",),
+    "StateFeedback": ("lqr",),
+}
 
 
 def describe(name: str) -> str:
@@ -128,6 +148,61 @@ def from_spec(spec: dict, params=None):
         return _construct(cls, cls, f"controller {kind!r}", params, spec)
     raise ValueError(f"controller type must be one of {', '.join(list(NAMES) + list(CLASSES))}, "
                      f"got {show(kind)}")
+
+
+class _Preset:
+    """``make(name, **overrides)`` as a factory: called with keywords (those of the class's
+    constructor, each optional: the preset gives the rest), picklable by name."""
+
+    def __init__(self, name: str):
+        self.name = name
+        self.__name__ = self.__qualname__ = name.replace("-", "_")
+
+    def __call__(self, **overrides):
+        return make(self.name, **overrides)
+
+    @property
+    def __signature__(self):
+        init = inspect.signature(NAMES[self.name][0].__init__)
+        return inspect.Signature([
+            p.replace(kind=p.KEYWORD_ONLY, default=None)
+            for n, p in init.parameters.items()
+            if n not in ("self", "params") and p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)])
+
+    def __reduce__(self):
+        return _Preset, (self.name,)
+
+    def __repr__(self):
+        return f"<controller {self.name!r}: {describe(self.name)}>"
+
+
+def catalogue() -> list:
+    """Every name :func:`factory` takes: the :data:`NAMES`, the :data:`CLASSES` and their
+    :data:`PRESETS` as ``"Class.preset"``."""
+    return (list(NAMES) + list(CLASSES)
+            + [f"{c}.{p}" for c, presets in PRESETS.items() for p in presets])
+
+
+def factory(name: str):
+    """The controller factory a catalogue name stands for (what a sweep specification's
+    ``[controller] type`` names): a name of :data:`NAMES` (its preset, arguments
+    overridable), a class of :data:`CLASSES`, or ``"Class.preset"`` of :data:`PRESETS`.
+
+    Raises
+    ------
+    ValueError
+        Any other name, listing the catalogue (no attribute lookup beyond these lists).
+    """
+    if isinstance(name, str):
+        if name in NAMES:
+            return _Preset(name)
+        if name in CLASSES:
+            return CLASSES[name]
+        cls_name, dot, preset = name.partition(".")
+        if dot and preset in PRESETS.get(cls_name, ()):
+            return getattr(CLASSES[cls_name], preset)
+    raise ValueError(f"{show(name)}: not found; a controller is named from the catalogue: "
+                     f"{', '.join(catalogue())}")
 
 
 def load(path, params=None):

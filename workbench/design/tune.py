@@ -28,7 +28,15 @@ simulated on ``engine``:
   Process and Dask engines need the cost picklable: with cloudpickle (``workbench[cluster]``)
   lambdas work, else module-level functions;
 * or a callable ``engine(cost, X) -> costs`` given the batch X (one row per candidate), e.g.
-  :func:`serial`.
+  :func:`serial`. It must return one cost per candidate, in order (anything else is a
+  TypeError or ValueError naming the engine and the counts).
+
+**Failures**: a candidate whose run leaves the physical state space, or whose cost (from the
+objective or the engine) is not finite, costs :data:`FAILED`, the same marker either way. If no
+candidate is admissible, the result would be meaningless: when the best cost is the failure
+marker (every simulated candidate failed), :func:`tune` raises a ValueError saying so; when
+every candidate missed the margins, it returns the one that misses them least and its
+``message`` says that no candidate met them.
 
 The result is the same, bit for bit, for a seed whatever the engine (each candidate's cost is a
 deterministic function of its parameters; the order is restored). It says what the search
@@ -125,6 +133,39 @@ def _cost_chunk(cost, X, stop=None) -> list:
             break
         out.append(float(cost(x)))
     return out
+
+
+class _EngineFault(Exception):
+    """Carries an engine's wrong answer out of differential_evolution (which turns a
+    ValueError or TypeError raised inside into its own RuntimeError)."""
+
+    def __init__(self, error):
+        super().__init__(str(error))
+        self.error = error
+
+
+def _engine_costs(costs, n: int, engine) -> np.ndarray:
+    """An engine's answer for n candidates as n floats, a non-finite cost taken as
+    :data:`FAILED`; a wrong answer is a TypeError or ValueError naming the engine."""
+    name = engine if isinstance(engine, str) else getattr(engine, "__name__",
+                                                          type(engine).__name__)
+    try:
+        if isinstance(costs, (str, bytes)):
+            raise TypeError
+        if not isinstance(costs, np.ndarray) and hasattr(costs, "__iter__"):
+            costs = list(costs)               # a generator, a map
+        arr = np.asarray(costs, dtype=float)
+    except (TypeError, ValueError):
+        raise _EngineFault(TypeError(f"engine {name!r} must return a sequence of {n} costs "
+                                     f"(numbers), got {type(costs).__name__}")) from None
+    if arr.ndim != 1:
+        shape = "" if arr.ndim == 0 else f" of shape {arr.shape}"
+        raise _EngineFault(TypeError(f"engine {name!r} must return a sequence of {n} costs, "
+                                     f"got {type(costs).__name__}{shape}"))
+    if arr.size != n:
+        raise _EngineFault(ValueError(f"engine {name!r} returned {arr.size} costs for {n} "
+                                      f"candidates (one cost per candidate, in order)"))
+    return np.where(np.isfinite(arr), arr, FAILED)
 
 
 def sine_objective(res, *, window=(4 * math.pi, 8 * math.pi), limit: float = 1e-3,
@@ -364,6 +405,14 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
     TuneResult
         With what the search cost (``evaluations``, ``simulations``, ``runs``, ``wall_s``,
         ``engine``; :meth:`TuneResult.summary`).
+
+    Raises
+    ------
+    ValueError
+        No admissible candidate: every simulated candidate failed (module notes); or an engine
+        returned the wrong number of costs.
+    TypeError
+        An engine returned something other than a sequence of numbers.
     """
     from scipy.optimize import differential_evolution
 
@@ -410,7 +459,7 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
         raise TypeError(f"factory must return a controller, got {type(probe).__name__}")
     linear = margins and callable(getattr(probe, "linear_part", None))
     checks = [MarginCheck(p, y0, Ts) for p in plist] if linear else []
-    count = dict(evaluations=0, simulations=0, rejected=0, nit=0)
+    count = dict(evaluations=0, simulations=0, rejected=0, nit=0, admissible=0)
 
     def batch(X):                       # X: (n, S) from differential_evolution
         X = np.atleast_2d(X.T)
@@ -426,11 +475,9 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
             else:
                 todo.append(i)
         if todo:
-            costs = run_batch(X[todo])
-            if len(costs) != len(todo):
-                raise ValueError(f"engine returned {len(costs)} costs for {len(todo)} "
-                                 "candidates")
-            out[todo] = np.asarray(costs, dtype=float)
+            costs = _engine_costs(run_batch(X[todo]), len(todo), engine)
+            out[todo] = costs
+            count["admissible"] += int(np.sum(costs != FAILED))
         count["evaluations"] += X.shape[0]
         count["simulations"] += len(todo)
         count["rejected"] += X.shape[0] - len(todo)
@@ -451,14 +498,16 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
         pool = None
 
         def run_batch(X):
-            return list(engine(cost, X))
+            return engine(cost, X)
     try:
         r = differential_evolution(batch, bnds, maxiter=maxiter, popsize=popsize, rng=seed,
                                    polish=False, tol=tol, updating="deferred", vectorized=True,
                                    callback=callback)
-    except BaseException:
+    except BaseException as exc:
         if pool is not None:
             pool.__exit__(*sys.exc_info())        # cancels what is in flight, stops the engine
+        if isinstance(exc, _EngineFault):         # scipy would hide it behind its own message
+            raise exc.error from None
         raise
     if pool is not None:
         pool.close()
@@ -466,6 +515,16 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
     else:
         info = dict(engine="callable", workers=None, chunk_sizes=None)
     wall = time.perf_counter() - t0
+    message = str(r.message)
+    if count["admissible"] == 0:
+        if float(r.fun) >= FAILED:
+            raise ValueError(
+                f"tune found no admissible candidate: all {count['simulations']} simulated "
+                f"candidates failed (a run left the physical state space, or the objective or "
+                f"the engine gave a cost that is not finite) and {count['rejected']} missed "
+                f"the margins; check the factory, the objective and the bounds")
+        message = (f"no candidate met the margin constraint (GM >= {gm_min_db:g} dB, PM >= "
+                   f"{pm_min:g} deg): x is the one that misses it least; {message}")
     best = factory(np.asarray(r.x), plist[0])
     la = checks[0].check(best) if checks else None
     settings = dict(bounds=[[float(lo), float(hi)] for lo, hi in bnds], maxiter=maxiter,
@@ -478,5 +537,5 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
     return TuneResult(x=np.asarray(r.x, dtype=float), cost=float(r.fun), controller=best,
                       evaluations=count["evaluations"], simulations=count["simulations"],
                       rejected=count["rejected"], wall_s=wall, nit=int(r.nit), seed=seed,
-                      message=str(r.message), margins=la, settings=settings,
+                      message=message, margins=la, settings=settings,
                       runs=count["simulations"] * cost.runs, engine=info)

@@ -29,9 +29,8 @@ one, ``workbench/data/sweep_example.toml``)::
     [params]                      # the base parameters
     preset = "consistent"         # or file = "my_rig.toml"; fields here override
     [controller]
-    type = "IncrementalPID"       # a workbench controller, a classmethod
-    kd = 1e-4                     # ("IncrementalPID.table4") or "package.module:factory";
-                                  # fixed arguments below it
+    type = "IncrementalPID"       # a catalogue name ("pid", "rbf", ...), a class or a
+    kd = 1e-4                     # preset ("IncrementalPID.table4"); fixed arguments below
     [reference]
     type = "pulse"                # a function of workbench.reference, its settings below
     [grid.gains]                  # kind = "grid": lists of values
@@ -46,6 +45,14 @@ A Monte-Carlo has ``n = 1000`` at the top and a ``[draws]`` table, one distribut
 (``C = {dist = "uniform", lo = 0.53, hi = 0.72}``; ``normal`` takes ``mean, std``,
 ``lognormal`` ``median, sigma``, both optional ``lo, hi``; ``per = "Fsfmax"`` draws a ratio);
 a list of cases has ``[[cases]]`` tables (and optional ``labels``).
+
+A specification names controllers and references from catalogues only
+(:mod:`~workbench.ensemble.config`), so running someone else's file runs workbench code only.
+``type = "mypkg.factories:make"`` (your own factory) imports that module, which **runs its
+code**: it is refused unless the one running the file allows the module by name
+(``workbench sweep spec.toml --allow-module mypkg.factories``, or
+``load_spec(path, allow_modules=("mypkg.factories",))``); the standard library is never
+imported.
 """
 from __future__ import annotations
 

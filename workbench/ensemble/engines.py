@@ -20,9 +20,12 @@ Every engine gets the same chunks of run indices (:func:`chunk_size`), each chun
 frame is the same, bit for bit, on every engine and for every chunking. At most a few chunks
 per worker are in flight at once, so the memory held by pending work stays bounded.
 
-A ``KeyboardInterrupt`` (or any exception) while the ensemble runs cancels the chunks not yet
-started, stops the engine's workers (threads finish the run they are in; worker processes are
-terminated; Dask futures are cancelled) and is raised again; nothing is written.
+A ``KeyboardInterrupt`` (or any exception that escapes a run) while the ensemble runs cancels
+the chunks not yet started, stops the engine's workers (threads finish the run they are in;
+worker processes are terminated; Dask futures are cancelled) and is raised again; nothing is
+written. An error of the specification's controller or reference factory does not escape: it is
+the run's row (:func:`~workbench.ensemble.outputs.run_one`: status ``bad_input`` for a
+ValueError or TypeError, ``failed`` otherwise, with its message).
 
 The same machinery runs other batch work: :class:`Batches` holds an engine open and maps a
 task ``task(payload, chunk, stop=None) -> list`` over chunks of items, several batches in a row,

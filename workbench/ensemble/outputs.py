@@ -37,7 +37,9 @@ from .._checks import flag, integer, number, show
 __all__ = ["Outputs", "band_label", "metric_columns", "UNITS", "run_one", "run_chunk",
            "STATUSES"]
 
-#: Status of a run: done, stopped by the simulator, no rest state, refused input.
+#: Status of a run: done, stopped by the simulator (or its controller or reference factory
+#: raised an error other than ValueError/TypeError), no rest state, refused input (a
+#: ValueError/TypeError: a parameter set, controller or reference refused the run's values).
 STATUSES = ("ok", "failed", "no_rest_state", "bad_input")
 
 #: Signals a trace can keep: SimulationResult attribute -> unit.
@@ -316,6 +318,19 @@ def _first_line(exc) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
+def _make(build, run, what):
+    """``(True, object)`` from a factory of the specification (the user's code), or ``(None,
+    status, message)`` when it raised: ``bad_input`` for a ValueError or TypeError (it refused
+    the run's values), ``failed`` for any other error, the message naming the factory."""
+    try:
+        return True, build(run)
+    except (ValueError, TypeError) as exc:
+        return None, "bad_input", _first_line(exc)
+    except Exception as exc:           # the user's factory: a row, not an aborted ensemble
+        return None, "failed", (f"the {what} factory raised {type(exc).__name__}: "
+                                f"{_first_line(exc)}")
+
+
 def run_one(spec, run, cache=None):
     """Make, simulate and reduce one run: (index, status, message, metrics, trace); `cache`
     holds the plants and operating points (default: this process's)."""
@@ -325,8 +340,14 @@ def run_one(spec, run, cache=None):
     try:
         params = spec.make_params(run)
         plant, op = cache.get(params, spec.y0)
-        controller = spec.make_controller(run)
-        reference = spec.make_reference(run)
+        made = _make(spec.make_controller, run, "controller")
+        if made[0] is None:
+            return (run.index,) + made[1:] + ({}, None)
+        controller = made[1]
+        made = _make(spec.make_reference, run, "reference")
+        if made[0] is None:
+            return (run.index,) + made[1:] + ({}, None)
+        reference = made[1]
         sensors = spec.make_sensors(run)
         res = simulate(plant, controller, reference, spec.t_end, x0=op.x, Ts=spec.Ts,
                        nsub=spec.nsub, u0=op.u, sensors=sensors)

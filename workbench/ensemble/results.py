@@ -277,6 +277,10 @@ def _meta(df) -> dict:
 def save(df, path) -> None:
     """Write a results frame to `path` (``.csv`` or ``.parquet``), atomically.
 
+    Any columns may be left out, but not rows: :func:`load` checks that a file holds every
+    run of its specification, so a frame with rows missing or reordered is refused here (a
+    ValueError; filter after loading).
+
     Examples
     --------
     >>> import os, tempfile, workbench as wb
@@ -290,6 +294,7 @@ def save(df, path) -> None:
     """
     fmt = check_path(path)
     meta = _meta(df)
+    _check_rows(df, meta["spec"], "the frame", lambda i: f"row {i}")
     if fmt == "csv":
         buf = io.StringIO()
         buf.write(_CSV_MAGIC + "\n")
@@ -309,43 +314,149 @@ def save(df, path) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
-def load(path):
-    """A results frame from a file written by :func:`save` (attributes restored)."""
+def _decode(raw: bytes, where: str) -> str:
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise ValueError(f"{where}: line {line}: not UTF-8 text (byte 0x{raw[exc.start]:02x}); "
+                         "not a workbench ensemble file, or a damaged one") from None
+
+
+def _read_csv(path, where: str):
+    """(frame, attributes, line number of the first data row) of a results CSV."""
     import pandas as pd
+    with open(path, "rb") as fh:
+        text = _decode(fh.read(), where)
+    lines = text.split("\n")
+    if lines[0].rstrip("\r") != _CSV_MAGIC:
+        raise ValueError(f"{where}: not a workbench ensemble file (its first line is "
+                         f"{show(lines[0].rstrip())})")
+    meta, skip = {}, 1
+    for line in lines[1:]:
+        if not line.startswith("# "):
+            break
+        key, _, value = line[2:].partition(": ")
+        try:
+            meta[key] = json.loads(value)
+        except ValueError:
+            raise ValueError(f"{where}: line {skip + 1}: bad metadata "
+                             f"{show(line.strip())}") from None
+        skip += 1
+    if text and not text.endswith("\n"):
+        raise ValueError(f"{where}: line {len(lines)}: the file ends in the middle of a row "
+                         f"(cut off: {show(lines[-1], 60)}); a file written by save() ends "
+                         "with a complete row")
+    # exact round trip of the floats (pandas 3's default; pandas 2 asks for it)
+    kw = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+    body = "\n".join(lines[skip:])
+    if not body.strip():
+        raise ValueError(f"{where}: no header row after the metadata lines")
+    try:
+        df = pd.read_csv(io.StringIO(body), **kw)
+    except pd.errors.ParserError as exc:        # a row with more cells than the header
+        import re
+        m = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", str(exc))
+        if m is None:
+            raise ValueError(f"{where}: {str(exc).strip()}") from None
+        raise ValueError(f"{where}: line {skip + int(m.group(2))}: {m.group(3)} cells, the "
+                         f"header has {m.group(1)} (an edited or damaged row)") from None
+    return df, meta, skip + 2
+
+
+def _text_columns(spec) -> set:
+    """Columns that hold text: status, message, case, and controller values given as text."""
+    out = {"status", "message", "case"}
+    if not isinstance(spec, dict):
+        return out
+    for k, vals in (spec.get("gains") or {}).items():
+        if any(isinstance(v, str) for v in vals):
+            out.add(k)
+    for case in spec.get("cases") or ():
+        out.update(k for k, v in case.items() if isinstance(v, str))
+    return out
+
+
+def _check_rows(df, spec, where: str, at) -> None:
+    """One row per run of `spec` (its ``n_runs``), the ``run`` column 0, 1, 2, ... in order."""
+    n = spec.get("n_runs") if isinstance(spec, dict) else None
+    if isinstance(n, int) and len(df) != n:
+        raise ValueError(f"{where}: {len(df)} rows, but its specification has n_runs = {n} "
+                         f"(rows deleted, or the file cut off?)")
+    if "run" not in df.columns:
+        return
+    run = df["run"].to_numpy()
+    expect = np.arange(len(df))
+    if run.dtype.kind not in "iu" or not np.array_equal(run, expect):
+        i = int(np.flatnonzero(run != expect)[0]) if run.dtype.kind in "iuf" and \
+            np.any(run != expect) else 0
+        raise ValueError(f"{where}: {at(i)}: run {show(run[i].item())}, expected {i} (the rows are "
+                         "the runs 0, 1, 2, ... in order; a row deleted or moved?)")
+
+
+def _check_loaded(df, meta, where: str, first_line) -> None:
+    """The frame of a results file is complete: a run and a status column, one row per run of
+    its specification in run order, a known status in every row, numbers in the numeric
+    columns; a ValueError names the file and the line (CSV) or row (Parquet)."""
+    from pandas.api.types import is_bool_dtype, is_numeric_dtype
+
+    from .outputs import STATUSES
+
+    def at(i):
+        return f"line {first_line + i}" if first_line is not None else f"row {i}"
+
+    import pandas as pd
+
+    for col in ("run", "status"):
+        if col not in df.columns:
+            raise ValueError(f"{where}: no {col!r} column (found: {show(list(df.columns), 200)});"
+                             f" a results file has one row per run with its run index and "
+                             "status")
+    spec = meta.get("spec")
+    text = _text_columns(spec)
+    for c in df.columns:
+        col = df[c]
+        if c in text or is_numeric_dtype(col) or is_bool_dtype(col):
+            continue
+        bad = pd.to_numeric(col, errors="coerce").isna() & col.notna()
+        i = int(np.flatnonzero(bad.to_numpy())[0]) if bad.any() else 0
+        raise ValueError(f"{where}: {at(i)}, column {c!r}: {show(col.iloc[i])} is not a "
+                         "number")
+    _check_rows(df, spec, where, at)
+    status = df["status"]
+    ok = status.isin(STATUSES).to_numpy()
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        raise ValueError(f"{where}: {at(i)}: status {show(status.iloc[i])} is not one of "
+                         f"{', '.join(STATUSES)} (the row cut off or edited?)")
+
+
+def load(path):
+    """A results frame from a file written by :func:`save` (attributes restored).
+
+    The file is checked to be complete and unedited where it matters (one clear ValueError
+    naming the file and the line or column): UTF-8 text, not cut off in the middle of a row,
+    one row per run of its specification (``n_runs``) in run order, a ``run`` and a ``status``
+    column with a known status in every row, numbers in the numeric columns.
+    """
     fmt = _format(path)
+    where = os.fspath(path)
     if fmt == "csv":
-        meta, skip = {}, 0
-        with open(path, encoding="utf-8") as fh:
-            first = fh.readline()
-            if first.rstrip("\n") != _CSV_MAGIC:
-                raise ValueError(f"{os.fspath(path)}: not a workbench ensemble file (its first "
-                                 f"line is {show(first.rstrip())})")
-            skip = 1
-            for line in fh:
-                if not line.startswith("# "):
-                    break
-                key, _, value = line[2:].partition(": ")
-                try:
-                    meta[key] = json.loads(value)
-                except ValueError:
-                    raise ValueError(f"{os.fspath(path)}: line {skip + 1}: bad metadata "
-                                     f"{show(line.strip())}") from None
-                skip += 1
-        # exact round trip of the floats (pandas 3's default; pandas 2 asks for it)
-        kw = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
-        df = pd.read_csv(path, skiprows=skip, **kw)
+        df, meta, first_line = _read_csv(path, where)
     else:
         import pyarrow.parquet as pq
         table = pq.read_table(path)
         raw = (table.schema.metadata or {}).get(METADATA_KEY)
         if raw is None:
-            raise ValueError(f"{os.fspath(path)}: not a workbench ensemble file (no "
+            raise ValueError(f"{where}: not a workbench ensemble file (no "
                              f"{METADATA_KEY.decode()} metadata)")
         meta = json.loads(raw)
         df = table.to_pandas()
+        first_line = None
     for c in ("status", "message", "case"):
         if c in df.columns:
             col = df[c].astype(object)
             df[c] = col.where(col.notna(), "").astype(str)
+    _check_loaded(df, meta, where, first_line)
     df.attrs.update(meta)
     return df

@@ -205,6 +205,18 @@ def _check_factory(fn, given, fixed, entry: str, what: str) -> None:
                          f"nor {what}_args gives")
 
 
+def _check_run_memory(t_end: float, Ts: float) -> None:
+    """Refuse runs whose arrays exceed :data:`workbench.simulate.run.MAX_MEMORY` (every run of
+    an ensemble would be refused by ``simulate``), advising what a specification can change."""
+    from ..simulate.run import MAX_MEMORY, estimate_memory
+    n = math.floor(t_end / Ts + 1e-9) + 1.0
+    need = estimate_memory(n, 1, 4, 1, False)       # the least any run needs
+    if need > MAX_MEMORY:
+        raise ValueError(f"t_end / Ts = {t_end:g} s / {Ts:g} s is {n:.4g} samples per run, "
+                         f"about {need / 1e9:.3g} GB each, more than a run may use "
+                         f"({MAX_MEMORY / 1e9:.3g} GB): shorten t_end or lengthen Ts")
+
+
 def _kwargs(entry: str, d) -> dict:
     if d is None:
         return {}
@@ -248,6 +260,7 @@ class Specification:
         self.Ts = number("Ts", Ts, "s", positive=True)
         if self.Ts > self.t_end:
             raise ValueError(f"Ts must be <= t_end = {self.t_end:g} s, got {self.Ts:g}")
+        _check_run_memory(self.t_end, self.Ts)
         self.nsub = integer("nsub", nsub, minimum=1)
         self.y0 = number("y0", y0, "m")
         if not abs(self.y0) < self.base.y_max:
