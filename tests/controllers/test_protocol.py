@@ -207,3 +207,48 @@ def test_a_non_finite_parameter_array_is_refused():
 def test_bad_layouts(blocks, match):
     with pytest.raises(TypeError, match=match):
         Layout(blocks)
+
+
+# ------------------------------------------------------------------ the hand interface
+def _catalogue():
+    from workbench.controllers import registry
+    return [(n, registry.make(n)) for n in registry.NAMES]
+
+
+_MEAS = [0.0, 5e5, 5e5, 6.01325e5]
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("name, ctrl", _catalogue(), ids=[n for n, _ in _catalogue()])
+@pytest.mark.parametrize("r, meas, match", [
+    (math.nan, _MEAS, r"r must be finite \[m\], got nan"),
+    (math.inf, _MEAS, r"r must be finite \[m\], got inf"),
+    (0.0, [math.nan, 5e5, 5e5, 6.01325e5], r"meas\[y\] must be finite \[m\], got nan"),
+    (0.0, math.nan, r"meas\[y\] must be finite \[m\], got nan"),
+    (0.0, [0.0, 5e5, -math.inf, 6.01325e5], r"meas\[pb\] must be finite \[Pa\], got -inf"),
+], ids=["r nan", "r inf", "y nan", "position nan", "pb -inf"])
+def test_step_by_hand_refuses_a_reference_or_measurement_that_is_not_finite(name, ctrl, r, meas,
+                                                                           match):
+    """IncrementalPID.step(nan, 0) returned nan; every controller of the catalogue refuses it
+    in the Python interface (the compiled loop itself is not checked: its inputs are the
+    plant's state)."""
+    with pytest.raises(ValueError, match=match):
+        ctrl.step(r, meas)
+    assert math.isfinite(ctrl.step(0.001, _MEAS))          # the controller is still usable
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("make", [wb.ForceCascade.tuned, wb.SlidingMode.design,
+                                  wb.StateFeedback.lqr], ids=["cascade", "sliding", "lqr"])
+def test_a_pressure_controller_given_only_a_position_says_what_it_needs(make):
+    c = make()
+    with pytest.raises(ValueError, match=r"\.step uses the measurements left unknown \(nan: pa, "
+                                         r"pb, ps\): pass meas as the vector \[y, pa, pb, ps\]"):
+        c.step(0.01, 0.0)
+    assert math.isfinite(c.step(0.01, _MEAS))             # the refused sample left no trace
+
+
+def test_a_position_controller_given_only_a_position_still_works():
+    assert wb.IncrementalPID.table4().step(0.01, 0.0) == pytest.approx(5.0 + 8.0 * 0.01 + 1e-5 *
+                                                                       0.01 + 1e-4 * 0.01,
+                                                                       rel=1e-12)

@@ -441,8 +441,9 @@ def test_presets_and_settings():
     (lambda: RBFNetwork(3, 0), r"n_neurons must be an integer >= 1, got 0"),
     (lambda: RBFTunedPID.table5(n_neurons=0), r"n_neurons must be an integer >= 1, got 0"),
     (lambda: RBFNetwork(0, 2), r"n_inputs must be an integer >= 1, got 0"),
-    (lambda: RBFNetwork(3, 2, widths=[1.0, -1.0]), r"widths must be > 0, got \[1.0, -1.0\]"),
-    (lambda: RBFTunedPID.table5(widths=0.0), r"widths must be > 0, got \[0.0"),
+    (lambda: RBFNetwork(3, 2, widths=[1.0, -1.0]), r"widths must be >= 1e-100 \(> 0; .*got "
+                                                   r"\[1.0, -1.0\]"),
+    (lambda: RBFTunedPID.table5(widths=0.0), r"widths must be >= 1e-100 .*got \[0.0"),
     (lambda: RBFNetwork(3, 2, lr=-0.1), r"lr must be >= 0, got -0.1"),
     (lambda: RBFTunedPID.table5(lr=-1), r"lr must be >= 0, got -1.0"),
     (lambda: RBFTunedPID.table5(eta_p=-0.5), r"eta_p must be >= 0, got -0.5"),
@@ -497,3 +498,30 @@ def test_book_settings_need_the_lag():
     classic = run_difference_plant(RBFTunedPID.book(), book_plant, square, 2000)
     assert classic.kp[-1] > 0
     assert np.abs(classic.e[-500:]).mean() < np.abs(lagless.e[-500:]).mean()
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("kw, match", [
+    (dict(widths=1e-300), r"widths must be >= 1e-100 \(> 0; the learning divides by b\^2 and "
+                          r"b\^3, Eqs. 40-47\), got \[1e-300"),
+    (dict(widths=5e-324), r"widths must be >= 1e-100"),
+    (dict(widths=1e300), r"widths must be within \+/-1e\+100 \(their squares must stay finite\)"),
+    (dict(centres=np.full((6, 3), 1e200)), r"centres must be within \+/-1e\+100"),
+    (dict(weights=-1e150), r"weights must be within \+/-1e\+100"),
+    (dict(widths="wide"), r"widths must be a number or an array of numbers, got str"),
+    (dict(lr=float("inf")), r"lr must be finite"),
+    (dict(eta_d=float("inf")), r"eta_d must be finite"),
+], ids=["widths 1e-300", "widths subnormal", "widths 1e300", "centres 1e200", "weights -1e150",
+        "widths text", "lr inf", "eta_d inf"])
+def test_rbf_arguments_that_would_break_the_learning_are_refused_when_made(kw, match):
+    """widths=1e-300 was accepted and then a bare ZeroDivisionError from the compiled loop
+    (b^2 underflows to 0); now the constructor says which argument and why."""
+    exc = TypeError if kw.get("widths") == "wide" else ValueError
+    with pytest.raises(exc, match=match):
+        RBFTunedPID.table5(**kw)
+
+
+def test_the_smallest_accepted_width_runs_without_a_division_by_zero():
+    c = RBFTunedPID.table5(widths=1e-100)
+    res = wb.simulate(wb.Plant(), c, wb.reference.step(0.01), 0.05)
+    assert np.all(np.isfinite(res.u))

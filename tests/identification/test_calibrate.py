@@ -208,3 +208,53 @@ def test_a_metric_that_changes_by_more_than_the_threshold_is_bisected(method):
         return 4e-6 * (1.0 + 0.01 * (x - 0.567) ** 2)
     a, b, steps, _ = _search(f, method)
     assert abs(0.5 * (a + b) - 0.567) <= 5e-4 and b - a <= 1e-3
+
+
+# ============================================================================ records that mislead
+def _still_reference(data):
+    """The record with its reference held at its first value: the slider still moves (from
+    the stop to -90 mm at the start), the reference never does."""
+    import dataclasses
+    return dataclasses.replace(data, r=np.full_like(data.r, data.r[0]), source="still.csv")
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("method", ["dichotomous", "signed"])
+def test_a_record_whose_reference_never_moves_does_not_advise_widening_past_c_1(rig_example,
+                                                                                 method):
+    with pytest.raises(ident.CalibrationError) as info:
+        ident.bisect(_still_reference(rig_example), "C", (0.3, 1.0), method=method)
+    text = str(info.value)
+    assert "widen the bracket" not in text, text
+    assert ("the record's reference never moves (r = -90 mm throughout), so it does not excite "
+            "C: calibrate on a record whose reference moves") in text, text
+    assert "still.csv is 20 s long (20001 samples at 0.001 s)" in text, text
+
+
+def test_a_bracket_at_the_end_of_the_documented_range_is_not_to_be_widened():
+    from workbench.identification.calibrate import _widen
+    assert _widen("C", "upper", 1.0) == (
+        "C cannot go above 1, the end of its documented range (0, 1], so no wider bracket "
+        "helps: the record does not excite C enough to place its minimum inside")
+    assert _widen("C", "upper", 0.9) == "widen the bracket"
+    assert _widen("C", "lower", 0.3) == "widen the bracket"
+    assert _widen("mass", "upper", 2.0) == "widen the bracket"          # no upper limit
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("call", ["bisect", "fit"])
+def test_a_record_in_milliseconds_labelled_seconds_is_refused_saying_how_long_it_is(
+        rig_example, call):
+    """The shipped 20 s record with its times divided by 1000 (ms numbers under a [s] label the
+    other way round give 20 000 s): 20 ms long, and the message says so."""
+    import dataclasses
+    short = dataclasses.replace(rig_example, t=rig_example.t / 1000.0, source="ms.csv")
+    with pytest.raises(ident.CalibrationError,
+                       match=r"does not constrain C: .*\(ms\.csv is 20 ms long \(20001 samples "
+                             r"at 1e-06 s\), shorter than one edge of the loop \(rise ~0\.4 s\): "
+                             r"is its time column in milliseconds but labelled \[s\]\? \(label "
+                             r"it 'time \[ms\]'\)\)"):
+        if call == "bisect":
+            ident.bisect(short, "C", (0.3, 1.0))
+        else:
+            ident.fit_parameters(short, ("C", "mass"))

@@ -76,6 +76,7 @@ position only (``step(r, y)`` or ``f(r, y)``).
 from __future__ import annotations
 
 import inspect
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -157,6 +158,17 @@ class Layout:
         return out
 
 
+def _finite(name: str, value, unit: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a number [{unit}], got "
+                        f"{type(value).__name__}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite [{unit}], got {v!r}")
+    return v
+
+
 def as_measurement(meas) -> np.ndarray:
     """A measurement vector as a float array of length :data:`N_MEAS`. A single number is
     taken as the position, with the pressures unknown (nan): enough for position-only
@@ -229,11 +241,38 @@ class CompiledController:
 
     def step(self, r: float, meas) -> float:
         """One sample by hand: reference r [m] and the measurement vector (or a position [m])
-        -> command u [V], unsaturated."""
+        -> command u [V], unsaturated.
+
+        Raises
+        ------
+        ValueError
+            A reference or measurement that is not finite (a pressure left unknown, nan, is
+            allowed: a position alone is given so), naming it; or a command or recorded
+            internal that is not finite when pressures were left unknown (the controller
+            uses them), or a command that is not finite (its state broke down). The compiled
+            loop does not check: this is the hand interface.
+        """
+        r = _finite("r", r, "m")
+        m = as_measurement(meas)
+        for i, (nm, unit) in enumerate(zip(MEAS_NAMES, MEAS_UNITS)):
+            if not math.isfinite(m[i]) and (i == Y or not math.isnan(m[i])):
+                raise ValueError(f"meas[{nm}] must be finite [{unit}], got {float(m[i])!r}")
         if getattr(self, "_cp", None) is None:
             self.reset()
-        return float(self._kernel(self._cp, self._cs, float(r), as_measurement(meas),
-                                  self._rec))
+        before = self._cs.copy()
+        u = float(self._kernel(self._cp, self._cs, r, m, self._rec))
+        unknown = [nm for i, nm in enumerate(MEAS_NAMES) if math.isnan(m[i])]
+        broken = not math.isfinite(u) or (unknown and not np.all(np.isfinite(self._rec)))
+        if broken:
+            self._cs[:] = before                  # the refused sample leaves no trace
+            name = type(self).__name__
+            if unknown:
+                raise ValueError(f"{name}.step uses the measurements left unknown (nan: "
+                                 f"{', '.join(unknown)}): pass meas as the vector "
+                                 f"[{', '.join(MEAS_NAMES)}]")
+            raise ValueError(f"{name}.step: the command is {u!r}: its state is no longer "
+                             "finite (reset() starts it over)")
+        return u
 
     @property
     def last(self) -> dict:

@@ -131,14 +131,27 @@ def net_jacobian(x, w, c, b, h):
 # the network in Python (the same compiled arithmetic)
 # --------------------------------------------------------------------------------------------
 
+#: Largest magnitude of an initial centre, width or weight, and the smallest width, in the
+#: inputs' (outputs') units: the learning steps square and cube them (b^2, b^3 divide in
+#: Eqs. 40-47), which must stay normal floats, not overflow to inf or underflow to 0.
+VALUE_MAX, WIDTH_MIN = 1e100, 1e-100
+
+
 def _array(name, value, shape):
-    arr = np.array(value, dtype=float)
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a number or an array of numbers, got "
+                        f"{type(value).__name__}") from None
     if arr.ndim == 0 and len(shape) == 1:
         arr = np.full(shape, float(arr))
     if arr.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    if np.any(np.abs(arr) > VALUE_MAX):
+        raise ValueError(f"{name} must be within +/-{VALUE_MAX:g} (their squares must stay "
+                         f"finite), got {arr.tolist()}")
     return arr
 
 
@@ -154,7 +167,8 @@ class RBFNetwork:
     centres : array_like, shape (n_neurons, n_inputs), optional
         Initial centres c_j, in the units of the inputs. Default zeros.
     widths : float or array_like, shape (n_neurons,), optional
-        Initial widths b_j (> 0), in the units of the inputs. Default 1.
+        Initial widths b_j, in the units of the inputs, in [:data:`WIDTH_MIN`,
+        :data:`VALUE_MAX`] (1e-100 to 1e100; centres and weights within +/- 1e100). Default 1.
     weights : float or array_like, shape (n_neurons,), optional
         Initial output weights w_j, in the units of the output. Default 0.
     lr : float
@@ -189,8 +203,9 @@ class RBFNetwork:
         m, n = self.n_neurons, self.n_inputs
         c0 = np.zeros((m, n)) if centres is None else _array("centres", centres, (m, n))
         b0 = np.ones(m) if widths is None else _array("widths", widths, (m,))
-        if np.any(b0 <= 0):
-            raise ValueError(f"widths must be > 0, got {b0.tolist()}")
+        if np.any(b0 < WIDTH_MIN):
+            raise ValueError(f"widths must be >= {WIDTH_MIN:g} (> 0; the learning divides by "
+                             f"b^2 and b^3, Eqs. 40-47), got {b0.tolist()}")
         w0 = np.zeros(m) if weights is None else _array("weights", weights, (m,))
         self.lr = number("lr", lr, nonneg=True)
         self.momentum = in_range("momentum", momentum, 0.0, 1.0, hi_open=True)

@@ -322,7 +322,7 @@ def _check_bracket(base, name, bracket, tol):
     return lo, hi, tol
 
 
-def _refuse_flat(name, lo, hi, points) -> None:
+def _refuse_flat(name, lo, hi, points, still=None) -> None:
     """CalibrationError when the metric at `points` ({value: metric [m]}) changes by less than
     FLAT_RTOL of its largest value across the bracket."""
     vals = np.array(list(points.values()))
@@ -333,7 +333,8 @@ def _refuse_flat(name, lo, hi, points) -> None:
         raise CalibrationError(
             f"the record does not constrain {name}: the metric changes by {100 * change:.2g} % "
             f"across the bracket [{lo:g}, {hi:g}] ({at}; at least {100 * FLAT_RTOL:g} % "
-            f"needed); a record needs reference edges / motion that {name} changes")
+            f"needed); a record needs reference edges / motion that {name} changes"
+            + (f"; {still}" if still else ""))
 
 
 def _narrow(a, b, tol, max_iter, step, brackets):
@@ -349,7 +350,57 @@ def _narrow(a, b, tol, max_iter, step, brackets):
     return a, b, k, brackets
 
 
-def _search(metric, name, lo, hi, tol, method, max_iter):
+def _widen(name, end, value, still=None) -> str:
+    """What to do when the metric's minimum (or the lead's sign change) lies at or beyond the
+    `end` ("lower", "upper" or "either" with `value` the bracket) of the bracket: widen it,
+    unless the record does not move (`still`, its reason) or the end is already at the limit
+    of the parameter's documented range, where a wider bracket cannot help."""
+    if still:
+        return (f"{still}, so it does not excite {name}: calibrate on a record whose reference "
+                "moves (edges or a sine)")
+    md = ServoParams.describe(name)
+    lo_lim, hi_lim = md["lo"], md["hi"]
+    lo_v, hi_v = value if end == "either" else (value, value)
+    ends = dict(lower=lo_lim is not None and lo_v <= lo_lim,
+                upper=hi_lim is not None and hi_v >= hi_lim)
+    if end == "either":                  # the sign change may lie on either side
+        if not (ends["lower"] and ends["upper"]):
+            return "widen the bracket"
+        end = "upper"
+    if not ends[end]:
+        return "widen the bracket"
+    left = "(" if md["lo_open"] or lo_lim is None else "["
+    right = ")" if md["hi_open"] or hi_lim is None else "]"
+    rng = (f"{left}{'-inf' if lo_lim is None else f'{lo_lim:g}'}, "
+           f"{'inf' if hi_lim is None else f'{hi_lim:g}'}{right}")
+    limit = hi_lim if end == "upper" else lo_lim
+    return (f"{name} cannot go {'above' if end == 'upper' else 'below'} {limit:g}, the end of "
+            f"its documented range {rng}, so no wider bracket helps: the record does not "
+            f"excite {name} enough to place its minimum inside")
+
+
+def _record_text(data: RigData) -> str:
+    """How long a record is, e.g. ``rig.csv is 20 ms long (20001 samples at 1e-06 s)``, and a
+    hint when it is shorter than one second (a time column in ms labelled [s]?)."""
+    d = data.duration
+    length = f"{d * 1e3:.3g} ms" if d < 1.0 else f"{d:.4g} s"
+    text = f"{data.source or 'the record'} is {length} long ({data.n} samples at {data.Ts:.3g} s)"
+    if d < 1.0:
+        text += (", shorter than one edge of the loop (rise ~0.4 s): is its time column in "
+                 "milliseconds but labelled [s]? (label it 'time [ms]')")
+    return text
+
+
+def _reference_still(data: RigData) -> str | None:
+    """Why the record cannot excite a parameter, if its reference never moves."""
+    from .metric import EDGE_TOL
+    r = np.asarray(data.r, dtype=float)
+    if float(np.ptp(r)) <= EDGE_TOL:
+        return f"the record's reference never moves (r = {r[0] * 1e3:g} mm throughout)"
+    return None
+
+
+def _search(metric, name, lo, hi, tol, method, max_iter, still=None):
     """The bisection itself on ``metric(x, step) -> (mean_abs [m], lead [m])``.
 
     Returns the final bracket, the number of steps and the brackets after every step. Checks
@@ -365,17 +416,17 @@ def _search(metric, name, lo, hi, tol, method, max_iter):
         fb2, fb = metric(b - 2 * h, -1)[0], metric(b, -1)[0]
         first = metric(m0 - h, 0)[0], metric(m0 + h, 0)[0]     # the first step's pair
         _refuse_flat(name, lo, hi, {a: fa, a + 2 * h: fa2, m0 - h: first[0], m0 + h: first[1],
-                                    b - 2 * h: fb2, b: fb})
+                                    b - 2 * h: fb2, b: fb}, still)
         if not fa2 < fa:
             raise CalibrationError(
                 f"the bracket [{lo:g}, {hi:g}] holds no minimum of the metric: it does not fall "
                 f"from the lower end ({name} = {a:g}: {fa:.6g} m, {a + 2 * h:g}: {fa2:.6g} m), "
-                f"so the minimum is at or below {lo:g}; widen the bracket")
+                f"so the minimum is at or below {lo:g}; {_widen(name, 'lower', lo, still)}")
         if not fb2 < fb:
             raise CalibrationError(
                 f"the bracket [{lo:g}, {hi:g}] holds no minimum of the metric: it does not fall "
                 f"from the upper end ({name} = {b:g}: {fb:.6g} m, {b - 2 * h:g}: {fb2:.6g} m), "
-                f"so the minimum is at or above {hi:g}; widen the bracket")
+                f"so the minimum is at or above {hi:g}; {_widen(name, 'upper', hi, still)}")
 
         def slope(a, b, m, k):        # keep the half that holds the smaller value
             f1, f2 = metric(m - h, k)[0], metric(m + h, k)[0]
@@ -383,7 +434,7 @@ def _search(metric, name, lo, hi, tol, method, max_iter):
 
         return _narrow(a, b, tol, max_iter, slope, brackets)
     (ma, sa), (mb, sb) = metric(a, -1), metric(b, -1)
-    _refuse_flat(name, lo, hi, {a: ma, m0: metric(m0, 0)[0], b: mb})
+    _refuse_flat(name, lo, hi, {a: ma, m0: metric(m0, 0)[0], b: mb}, still)
     if not (math.isfinite(sa) and math.isfinite(sb)):
         raise CalibrationError("the lead is undefined (no reference?); use "
                                "method='dichotomous'")
@@ -395,7 +446,8 @@ def _search(metric, name, lo, hi, tol, method, max_iter):
         raise CalibrationError(
             f"the bracket [{lo:g}, {hi:g}] holds no sign change of the lead (model "
             f"ahead of the rig): {sa:.4g} m at {name} = {lo:g}, {sb:.4g} m at {hi:g}; "
-            f"widen the bracket or use method='dichotomous'")
+            + _widen(name, "either", (lo, hi), still)
+            + ("" if still else " (or use method='dichotomous')"))
     sign_a = np.sign(sa)
 
     def sign(a, b, m, k):             # keep the half with the sign change of the lead
@@ -467,7 +519,11 @@ def bisect(data: RigData, name: str = "C", bracket=(0.3, 1.0), spec: ReplaySpec 
                                 step=step))
         return met.stable.mean_abs, met.lead
 
-    a, b, steps, brackets = _search(metric, name, lo, hi, tol, method, max_iter)
+    try:
+        a, b, steps, brackets = _search(metric, name, lo, hi, tol, method, max_iter,
+                                        _reference_still(data))
+    except CalibrationError as exc:
+        raise CalibrationError(f"{exc} ({_record_text(data)})") from None
     value = 0.5 * (a + b)
     sim, met = ev.run({name: value})
     history.append(dict(value=value, mean_abs=met.stable.mean_abs, lead=met.lead, step=steps))
@@ -716,7 +772,12 @@ def fit_parameters(data: RigData, names=("C", "mass", "Fdf"), spec: ReplaySpec |
                             max_nfev=max_nfev)
     except ParameterError as exc:
         raise CalibrationError(f"the fit reached an invalid parameter set: {exc}") from None
-    sensitivity = _sensitivity(sol, names, diff_step)
+    try:
+        sensitivity = _sensitivity(sol, names, diff_step)
+    except CalibrationError as exc:
+        still = _reference_still(data)
+        raise CalibrationError(f"{exc}{f'; {still}' if still else ''} "
+                               f"({_record_text(data)})") from None
     s2, rho, cov_z, infl = _uncertainty(sol, len(names))
     sd = np.sqrt(np.clip(np.diag(cov_z), 0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
