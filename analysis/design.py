@@ -22,6 +22,7 @@ import workbench as wb
 from workbench import metrics, plotting
 from workbench.design import loop_analysis
 from workbench.design.benchmark import BANDS, NOISY_BAND, SINE_WINDOW, TARGETS, benchmark, targets
+from workbench.linear.loop import gm_cell
 from workbench.model.valve import U_MAX
 from workbench.plotting import PALETTE
 
@@ -158,12 +159,17 @@ def _margin_rows(preset):
 def _margins_table(ms):
     rows = []
     for n, la in ms.items():
-        rows.append([LABELS[n], "/".join(_f(g, 1, 1) for g in la.gm_db),
+        rows.append([LABELS[n], "/".join(gm_cell(g) for g in la.gm_db),
                      "/".join(_f(p, 1, 1) for p in la.pm),
                      "/".join(_f(w, 1, 0) for w in la.w_gc),
                      _f(max(la.max_pole), 1, 8), "yes" if la.meets() else "NO"])
-    return _md(["controller", "GM at -90/0/+90 mm [dB]", "PM [deg]", "crossover [rad/s]",
-                "largest closed-loop pole [-]", "GM >= 6 dB, PM >= 45 deg?"], rows)
+    table = _md(["controller", "GM at -90/0/+90 mm [dB]", "PM [deg]", "crossover [rad/s]",
+                 "largest closed-loop pole [-]", "GM >= 6 dB, PM >= 45 deg?"], rows)
+    if any(g < 0 for la in ms.values() for g in la.gm_db):
+        table += ("\n\n(lower): a lower gain margin, the gain *decrease* the loop tolerates "
+                  "(the loop is conditionally stable there: |GM| >= 6 dB is the criterion "
+                  "both ways).")
+    return table
 
 
 # ----------------------------------------------------------------------------- analyses

@@ -13,6 +13,7 @@ import numpy as np
 
 import workbench as wb
 from workbench import linear
+from workbench.linear.loop import gm_cell
 
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
@@ -72,7 +73,8 @@ def _markdown_table(rows):
     lines = [head, "|" + "---|" * 9]
     for r in rows:
         lines.append(f"| {r['preset']} | {r['gains']} (Kp {r['kp']:g}) | {r['y0'] * 1e3:+.0f} | "
-                     f"{r['gm_db']:.2f} | {r['w_pc']:.2f} | {r['pm']:.2f} | {r['w_gc']:.4f} | "
+                     f"{gm_cell(r['gm_db'], 2)} | {r['w_pc']:.2f} | {r['pm']:.2f} | "
+                     f"{r['w_gc']:.4f} | "
                      f"{r['max_pole']:.8f} | (0, {r['kp_max']:.1f}) |")
     return "\n".join(lines)
 
@@ -214,7 +216,8 @@ def _loop_bode(fs):
             m = _margins(preset, 0.0, gname)
             c = f"C{k}"
             axes[0, j].semilogx(W_LOOP, mag_db, color=c,
-                                label=f"{gname}: GM {m.gm_db:.1f} dB at {m.w_pc:.1f} rad/s,\n"
+                                label=f"{gname}: GM {gm_cell(m.gm_db)} dB at {m.w_pc:.1f} "
+                                      f"rad/s,\n"
                                       f"PM {m.pm:.1f} deg at {m.w_gc:.3f} rad/s")
             axes[1, j].semilogx(W_LOOP, ph, color=c)
             # margins: GM at the phase crossover (from |L| up to 0 dB), PM at the gain

@@ -151,7 +151,7 @@ def test_reference_by_name_or_object():
 @pytest.mark.parametrize("kwargs, error, match", [
     (dict(mass=-1.0), wb.ParameterError, r"mass must be > 0 kg, got -1\.0"),
     (dict(mass=0.0), wb.ParameterError, r"mass must be > 0 kg, got 0\.0"),
-    (dict(C=1.5), wb.ParameterError, r"C must be <= 1 -, got 1\.5"),
+    (dict(C=1.5), wb.ParameterError, r"C must be <= 1, got 1\.5"),
     (dict(Ps=9e4), wb.ParameterError, r"Ps must be above the atmosphere Pe = 101325 Pa, got 90000"),
     (dict(Fdf=40.0), wb.ParameterError, r"Fdf must be <= Fsfmax = 31\.891 N"),
     (dict(Fsfmax=-1.0), wb.ParameterError, r"Fsfmax must be >= 0 N, got -1\.0"),
@@ -171,7 +171,7 @@ def test_closed_loop_response_bad_input(kwargs, error, match):
 @pytest.mark.parametrize("kwargs, error, match", [
     (dict(y0=0.2), ValueError, r"y0 must be inside the stroke \(-0\.1, 0\.1\) m, got 0\.2"),
     (dict(mass=-2.0), wb.ParameterError, r"mass must be > 0 kg, got -2\.0"),
-    (dict(C=0.0), wb.ParameterError, r"C must be > 0 -, got 0\.0"),
+    (dict(C=0.0), wb.ParameterError, r"C must be > 0, got 0\.0"),
     (dict(ki=-1e-5), ValueError, r"ki must be >= 0 V/m"),
     (dict(Ts=0.0), ValueError, r"Ts must be > 0 s, got 0\.0"),
     (dict(n_omega=3), ValueError, r"n_omega must be an integer >= 10, got 3"),

@@ -231,7 +231,7 @@ LAYOUT = [
     ("[cylinder]\nmass = nan\n", ParameterError, r"\[cylinder\] mass must be finite"),
     ("[cylinder]\nmass = -inf\n", ParameterError, "mass must be finite"),
     ("[cylinder]\nmass = 0\n", ParameterError, r"\[cylinder\] mass must be > 0 kg, got 0.0"),
-    ("[valve]\nC = 1.5\n", ParameterError, r"\[valve\] C must be <= 1 -, got 1.5"),
+    ("[valve]\nC = 1.5\n", ParameterError, r"\[valve\] C must be <= 1, got 1.5"),
     ("[gas]\nPs = 9e4\n", ParameterError, "Ps must be above the atmosphere"),
     ("preset = 3\n", ParameterError, r"preset must be one of \['consistent', 'paper'\], got int 3"),
     ('preset = "Paper"\n', ParameterError, "preset must be one of"),
@@ -315,3 +315,19 @@ def test_load_refuses_folders_devices_and_non_paths(tmp_path, what):
     else:
         with pytest.raises(TypeError, match="path must be a file path"):
             ServoParams.load(None if what == "none" else 3)
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("call, exc, match", [
+    (lambda: wb.ServoParams().replace(C=1.5), ParameterError, r"^C must be <= 1, got 1\.5$"),
+    (lambda: wb.ServoParams().replace(kappa=0.5), ParameterError,
+     r"^kappa must be >= 1\.01, got 0\.5$"),
+    (lambda: wb.ServoParams().replace(C="big"), TypeError,
+     r"^C must be a real number \(dimensionless\), got str 'big'$"),
+    (lambda: wb.ServoParams().replace(mass=-1.0), ParameterError,
+     r"^mass must be > 0 kg, got -1\.0$"),
+])
+def test_a_dimensionless_bound_reads_without_a_dangling_unit(call, exc, match):
+    """'C must be <= 1 -' read as if the bound were followed by a minus sign."""
+    with pytest.raises(exc, match=match):
+        call()

@@ -32,7 +32,7 @@ import numbers
 import numpy as np
 
 __all__ = ["is_number", "number", "integer", "fraction", "choice", "flag", "series", "show",
-           "in_range"]
+           "in_range", "unit_label", "unit_after"]
 
 #: Longest repr of a value quoted in an error message [characters].
 MAX_SHOW = 60
@@ -62,8 +62,31 @@ def _kind(value) -> str:
     return f"{type(value).__name__} {show(value)}"
 
 
-def _unit(unit: str) -> str:
-    return f" [{unit}]" if unit else ""
+def unit_label(unit: str) -> str:
+    """A unit after a noun ("a number [m]"); a dimensionless one ("-") said in words.
+
+    Examples
+    --------
+    >>> "C must be a number" + unit_label("-"), "mass must be a number" + unit_label("kg")
+    ('C must be a number (dimensionless)', 'mass must be a number [kg]')
+    """
+    if not unit:
+        return ""
+    return " (dimensionless)" if unit == "-" else f" [{unit}]"
+
+
+_unit = unit_label
+
+
+def unit_after(unit: str) -> str:
+    """A unit after a number ("<= 1 kg"): nothing for a dimensionless quantity ("-").
+
+    Examples
+    --------
+    >>> "C must be <= 1" + unit_after("-"), "mass must be > 0" + unit_after("kg")
+    ('C must be <= 1', 'mass must be > 0 kg')
+    """
+    return f" {unit}" if unit and unit != "-" else ""
 
 
 def is_number(value) -> bool:
@@ -107,7 +130,7 @@ def number(name: str, value, unit: str = "", *, positive: bool = False,
         value = float(value)
     except OverflowError:           # an int beyond the float range (10**400)
         raise ValueError(f"{name} must be finite{_unit(unit)}, got {show(value)}") from None
-    u = f" {unit}" if unit else ""
+    u = unit_after(unit)
     if finite and not math.isfinite(value):
         raise ValueError(f"{name} must be finite{_unit(unit)}, got {value}")
     if positive and not value > 0:
@@ -138,7 +161,7 @@ def in_range(name: str, value, lo: float, hi: float, unit: str = "", *,
     ok_lo = value > lo if lo_open else value >= lo
     ok_hi = value < hi if hi_open else value <= hi
     if not (ok_lo and ok_hi):
-        u = f" {unit}" if unit else ""
+        u = unit_after(unit)
         raise ValueError(f"{name} must be in {'(' if lo_open else '['}{lo:g}, {hi:g}"
                          f"{')' if hi_open else ']'}{u}, got {value}")
     return value

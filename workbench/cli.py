@@ -529,8 +529,8 @@ def _calibrate(args) -> str:
                           edge_skip=args.edge_skip, controller=controller)
     if method == "lsq":
         fit = cal.fit_parameters(data, names, spec, bounds=bounds)
-        lines = [f"{n} = {fit.values[n]:.6g} +/- {fit.std_ar1[n]:.2g} "
-                 f"[{_unit(n)}]" for n in names]
+        lines = [f"{n} = {fit.values[n]:.6g} +/- {fit.std_ar1[n]:.2g}{_unit(n)}"
+                 for n in names]
         lines.append(f"least squares: {fit.nfev} replays, {fit.message}")
         sim, metric = fit.sim, fit.metric
         title = "least squares: " + ", ".join(f"{n} = {fit.values[n]:.4g}" for n in names)
@@ -538,7 +538,7 @@ def _calibrate(args) -> str:
         name = names[0]
         bracket = tuple(args.bracket) if args.bracket is not None else (0.3, 1.0)
         b = cal.bisect(data, name, bracket, spec, tol=args.tol, method=method)
-        lines = [f"{name} = {b.value:.6g} [{_unit(name)}]", b.summary()]
+        lines = [f"{name} = {b.value:.6g}{_unit(name)}", b.summary()]
         sim, metric = b.sim, b.metric
         title = f"bisection: {name} = {b.value:.5g}"
     lines.append("metric: " + metric.summary())
@@ -552,9 +552,10 @@ def _calibrate(args) -> str:
 
 
 def _unit(name: str) -> str:
-    """The unit of a parameter, e.g. ``kg``."""
+    """The unit of a parameter after its value: `` [kg]``, `` (dimensionless)``."""
     import workbench as wb
-    return wb.ServoParams.describe(name)["unit"]
+    from ._checks import unit_label
+    return unit_label(wb.ServoParams.describe(name)["unit"])
 
 
 # ---------------------------------------------------------------- sweep

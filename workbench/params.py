@@ -31,7 +31,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ._checks import is_number, show
+from ._checks import is_number, show, unit_after, unit_label
 from ._io import atomic_write_text
 
 __all__ = ["ServoParams", "ParameterError", "ERRATA_FIELDS", "PARAM_ORDER"]
@@ -439,7 +439,7 @@ def _check_field(f, v) -> float:
     md = f.metadata
     lo, hi, unit = md["lo"], md["hi"], md["unit"]
     if not is_number(v):
-        raise TypeError(f"{f.name} must be a real number [{unit}], got {_kind(v)}")
+        raise TypeError(f"{f.name} must be a real number{unit_label(unit)}, got {_kind(v)}")
     try:
         v = float(v)
     except OverflowError:            # an int beyond the float range
@@ -448,10 +448,10 @@ def _check_field(f, v) -> float:
         raise ParameterError(f"{f.name} must be finite, got {v}")
     if lo is not None and (v <= lo if md["lo_open"] else v < lo):
         op = ">" if md["lo_open"] else ">="
-        raise ParameterError(f"{f.name} must be {op} {lo:g} {unit}, got {v!r}")
+        raise ParameterError(f"{f.name} must be {op} {lo:g}{unit_after(unit)}, got {v!r}")
     if hi is not None and (v >= hi if md["hi_open"] else v > hi):
         op = "<" if md["hi_open"] else "<="
-        raise ParameterError(f"{f.name} must be {op} {hi:g} {unit}, got {v!r}")
+        raise ParameterError(f"{f.name} must be {op} {hi:g}{unit_after(unit)}, got {v!r}")
     return v
 
 
@@ -476,7 +476,8 @@ def _toml_fields(data: dict):
                                  f"(give it once, in [{FIELD_GROUP[name]}])")
         if isinstance(v, (dict, list)):
             what = "a table" if isinstance(v, dict) else "an array"
-            raise TypeError(f"{label} must be a real number [{fields_[name].metadata['unit']}], "
+            raise TypeError(f"{label} must be a real number"
+                            f"{unit_label(fields_[name].metadata['unit'])}, "
                             f"got {what} {show(v)}")
         try:
             values[name] = _check_field(fields_[name], v)

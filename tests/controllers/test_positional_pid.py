@@ -80,7 +80,7 @@ def test_tuned_preset_meets_its_margins_and_positions():
 @pytest.mark.parametrize("kw, exc, match", [
     (dict(kp=-1.0), ValueError, "kp must be >= 0 V/m, got -1.0"),
     (dict(ki="1"), TypeError, r"ki must be a number \[V/\(m s\)\]"),
-    (dict(b=1.5), ValueError, r"b must be in \[0, 1\] -, got 1.5"),
+    (dict(b=1.5), ValueError, r"b must be in \[0, 1\], got 1.5"),
     (dict(antiwindup="conditional"), ValueError, "antiwindup must be one of"),
     (dict(centre=0.03), TypeError, "centre must be a CentreInverse or None"),
 ])

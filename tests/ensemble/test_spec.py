@@ -129,7 +129,7 @@ def test_cases_split_names_and_fill_unchanged_values():
 
 
 def test_field_range_text():
-    assert field_range("C") == "(0, 1] -"
+    assert field_range("C") == "(0, 1]"                    # dimensionless: no unit shown
     assert field_range("Fdf") == "[0, inf) N"
 
 
@@ -153,7 +153,7 @@ BAD = [
     (_grid(gains={"kp": [1.0], "ki": [0.0]}, params={"mas": [0.4]}),
      r"params\['mas'\]: not a ServoParams field \(did you mean 'mass'\?\)"),
     (_grid(gains={"kp": [1.0], "ki": [0.0]}, params={"C": [0.5, 1.2]}),
-     r"params\['C'\]: 1.2 is outside the documented range of C, \(0, 1\] -"),
+     r"params\['C'\]: 1.2 is outside the documented range of C, \(0, 1\]$"),
     (_grid(gains={"kp": [1.0], "ki": [0.0]}, params={"mass": [-0.1]}),
      r"params\['mass'\]: -0.1 is outside the documented range of mass"),
     (_grid(gains={"kp": [], "ki": [0.0]}), r"gains\['kp'\]: empty list of values"),

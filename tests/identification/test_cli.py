@@ -29,7 +29,7 @@ def test_cli_calibrate_recovers_hidden_c(tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0
     first = out.splitlines()[0]
-    assert first.startswith("C = ") and first.endswith("[-]")
+    assert first.startswith("C = ") and first.endswith(" (dimensionless)")
     c = float(first.split()[2])
     assert abs(c / TRUTH["C"] - 1) < 0.02
     assert "mean |e|" in out and "% of the 200 mm stroke" in out

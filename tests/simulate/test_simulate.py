@@ -48,7 +48,85 @@ def test_csv_round_trip(tmp_path, pulse_run):
     np.testing.assert_array_equal(back.mode, pulse_run.mode)
     assert back.meta == pulse_run.meta
     text = path.read_text()
-    assert text.startswith("# workbench simulation") and "y [m]" in text
+    assert text.startswith("# workbench simulation") and "y [m]" in text    # states line
+
+
+def test_state_names_are_the_names_of_the_attributes(pulse_run):
+    """res.state_names said Pa, Pb while the attributes are res.pa, res.pb (res.Pa raised)."""
+    res = pulse_run
+    assert res.state_names == ("y", "v", "pa", "pb")
+    for name in res.state_names:
+        np.testing.assert_array_equal(getattr(res, name), res.state(name))
+    np.testing.assert_array_equal(res.state("Pa"), res.pa)        # the model's name still reads
+    with pytest.raises(AttributeError, match=r"no attribute 'Pa' \(the states are y, v, pa, pb: "
+                                             r"res\.pa\)"):
+        res.Pa
+
+
+def test_csv_columns_carry_their_units_like_the_sweep_files(tmp_path, pulse_run):
+    path = tmp_path / "run.csv"
+    pulse_run.to_csv(path)
+    lines = path.read_text().splitlines()
+    header = next(ln for ln in lines if not ln.startswith("#"))
+    assert header == "t_s,r_m,y_m,v_m_s,pa_Pa,pb_Pa,u_V,mode,events,e_m,du_V,u_raw_V"
+    assert "# mode: 0=stick, 1=band, 2=slip, 3=endstop" in lines
+    back = wb.read_csv(path)
+    assert back.state_names == ("y", "v", "pa", "pb") and set(back.internals) == {"e", "du",
+                                                                                  "u_raw"}
+    assert back.internal_units == {"e": "m", "du": "V", "u_raw": "V"}
+    np.testing.assert_allclose(back.internals["du"], pulse_run.internals["du"], rtol=1e-9,
+                               atol=1e-15)                 # 10 significant digits, as above
+
+
+def test_csv_of_a_run_with_sensors_and_a_model_option_names_every_unit(tmp_path):
+    res = wb.simulate(wb.Plant(model={"heat": "wall"}), wb.ForceCascade.tuned(),
+                      wb.reference.step(0.01), 0.05, sensors=wb.Sensors.noisy())
+    path = tmp_path / "run.csv"
+    res.to_csv(path)
+    header = next(ln for ln in path.read_text().splitlines() if not ln.startswith("#"))
+    cols = header.split(",")
+    assert cols[:11] == ["t_s", "r_m", "y_m", "v_m_s", "pa_Pa", "pb_Pa", "Ta_K", "Tb_K", "u_V",
+                         "mode", "events"]
+    assert cols[11:15] == ["meas_y_m", "meas_pa_Pa", "meas_pb_Pa", "meas_ps_Pa"]
+    assert "v_hat_m_s" in cols and "fp_N" in cols and "holding" in cols
+    back = wb.read_csv(path)
+    assert back.state_names[4:] == ("Ta", "Tb") and set(back.internals) == set(res.internals)
+
+
+def _old_format(res) -> str:
+    """The CSV as workbench wrote it before the units went into the column names."""
+    import json
+    cols = dict(t=res.t, r=res.r, y=res.y, v=res.v, pa=res.pa, pb=res.pb, u=res.u,
+                mode=res.mode, events=res.events, **res.internals)
+    out = ["# workbench simulation", "# meta: " + json.dumps(res.meta, sort_keys=True),
+           "# states: y [m], v [m/s], Pa [Pa], Pb [Pa]",
+           "# units: t [s], r [m], y [m], v [m/s], pa [Pa], pb [Pa], u [V], mode [0=stick, "
+           "1=band, 2=slip, 3=endstop]", ",".join(cols)]
+    data = np.column_stack([np.asarray(c, dtype=float) for c in cols.values()])
+    out += [",".join(f"{v:.10g}" for v in row) for row in data]
+    return "\n".join(out) + "\n"
+
+
+def test_read_csv_still_reads_files_written_before_the_units_were_in_the_names(tmp_path,
+                                                                                pulse_run):
+    path = tmp_path / "old.csv"
+    path.write_text(_old_format(pulse_run))
+    back = wb.read_csv(path)
+    assert back.state_names == ("y", "v", "pa", "pb")
+    for name in ("t", "r", "y", "v", "pa", "pb", "u"):
+        np.testing.assert_allclose(getattr(back, name), getattr(pulse_run, name), rtol=1e-9,
+                                   atol=1e-15)             # 10 significant digits
+    assert set(back.internals) == {"e", "du", "u_raw"} and back.meta == pulse_run.meta
+
+
+@pytest.mark.bad_input
+def test_read_csv_refuses_a_columns_line_that_does_not_match_the_header(tmp_path, pulse_run):
+    path = tmp_path / "run.csv"
+    pulse_run.to_csv(path)
+    path.write_text(path.read_text().replace("t_s,r_m,", "time,r_m,", 1))
+    with pytest.raises(ValueError, match=r"run\.csv: the '# columns:' line does not describe "
+                                         r"the header's columns"):
+        wb.read_csv(path)
 
 
 def test_plot_draws_four_panels(pulse_run):

@@ -157,7 +157,9 @@ class LoopAnalysis:
     y0 : tuple of float
         Rest positions [m].
     gm_db : tuple of float
-        Gain margin at the plant input [dB] (closest to 0 dB; inf without a phase crossover).
+        Gain margin at the plant input [dB] (closest to 0 dB; inf without a phase crossover);
+        negative for a **lower** gain margin: the loop tolerates a gain *decrease* by that
+        much (printed ``-100.1 (lower)``, :meth:`summary`, :meth:`rows`).
     pm : tuple of float
         Phase margin [deg] (nan without a gain crossover).
     w_gc, w_pc : tuple of float
@@ -216,10 +218,45 @@ class LoopAnalysis:
         return out
 
     def rows(self) -> list:
-        """One dict per position: y0_mm, gm_db, pm_deg, w_gc, w_pc, max_pole."""
-        return [dict(y0_mm=1e3 * y, gm_db=g, pm_deg=p, w_gc=wg, w_pc=wp, max_pole=r)
+        """One dict per position: y0_mm, gm_db, gm_side (``"upper"``: the loop tolerates a
+        gain increase by gm_db; ``"lower"``: gm_db < 0, it tolerates a gain *decrease* by
+        |gm_db|; ``"none"``: no phase crossover), pm_deg, w_gc, w_pc, max_pole."""
+        return [dict(y0_mm=1e3 * y, gm_db=g, gm_side=_gm_side(g), pm_deg=p, w_gc=wg, w_pc=wp,
+                     max_pole=r)
                 for y, g, p, wg, wp, r in zip(self.y0, self.gm_db, self.pm, self.w_gc,
                                               self.w_pc, self.max_pole)]
+
+    def summary(self) -> str:
+        """The margins per position in one line, a negative gain margin labelled as the lower
+        gain margin it is.
+
+        Examples
+        --------
+        >>> import workbench as wb
+        >>> wb.design.lqr().loop_analysis().summary()    # doctest: +ELLIPSIS
+        'at y0 = -90/0/+90 mm: GM -... (lower)/inf/inf dB, PM ... deg, ...; a lower gain ...'
+        """
+        from ..linear.loop import gm_cell
+        where = "/".join(f"{y * 1e3:+.0f}" if y else "0" for y in self.y0)
+        pm = "/".join("none" if math.isnan(p) else f"{p:.1f}" for p in self.pm)
+        text = (f"at y0 = {where} mm: GM {'/'.join(gm_cell(g) for g in self.gm_db)} dB, "
+                f"PM {pm} deg, largest closed-loop pole {max(self.max_pole):.8f} "
+                f"({'stable' if self.stable else 'UNSTABLE'}); "
+                f"{'meets' if self.meets() else 'misses'} |GM| >= {GM_MIN_DB:g} dB, "
+                f"PM >= {PM_MIN_DEG:g} deg")
+        if any(g < 0 for g in self.gm_db):
+            text += ("; a lower gain margin (negative) is the gain decrease the loop "
+                     "tolerates")
+        return text
+
+    def __repr__(self):
+        return f"<LoopAnalysis {self.summary()}>"
+
+
+def _gm_side(gm_db: float) -> str:
+    if math.isnan(gm_db) or math.isinf(gm_db):
+        return "none"
+    return "lower" if gm_db < 0 else "upper"
 
 
 def loop_analysis(controller, params=None, y0=Y0_DEFAULT, Ts: float = 1e-3) -> LoopAnalysis:

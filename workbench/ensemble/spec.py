@@ -47,7 +47,7 @@ Examples
 ...         params={"C": [0.5, 1.2]})
 Traceback (most recent call last):
 ...
-ValueError: params['C']: 1.2 is outside the documented range of C, (0, 1] -
+ValueError: params['C']: 1.2 is outside the documented range of C, (0, 1]
 """
 from __future__ import annotations
 
@@ -58,7 +58,7 @@ import math
 
 import numpy as np
 
-from .._checks import integer, is_number, number, show
+from .._checks import integer, is_number, number, show, unit_after, unit_label
 from ..model.plant import DEFAULT_NSUB
 from ..params import ServoParams
 from ..reference import Reference, as_reference
@@ -85,13 +85,14 @@ class Run:
 
 # ------------------------------------------------------------------------------ checks
 def field_range(name: str) -> str:
-    """The documented range of a ServoParams field as text, e.g. ``(0, 1] -``."""
+    """The documented range of a ServoParams field as text, e.g. ``(0, 1]`` (C is
+    dimensionless), ``(0, inf) kg``."""
     md = ServoParams.describe(name)
     lo = "-inf" if md["lo"] is None else f"{md['lo']:g}"
     hi = "inf" if md["hi"] is None else f"{md['hi']:g}"
     left = "(" if md["lo"] is None or md["lo_open"] else "["
     right = ")" if md["hi"] is None or md["hi_open"] else "]"
-    return f"{left}{lo}, {hi}{right} {md['unit']}"
+    return f"{left}{lo}, {hi}{right}{unit_after(md['unit'])}"
 
 
 def _in_range(name: str, v: float) -> bool:
@@ -116,8 +117,8 @@ def check_field_value(entry: str, name: str, value) -> float:
     """`value` for ServoParams field `name`, a finite number in its documented range; the
     ValueError names ``entry[name]``."""
     if not is_number(value) or not math.isfinite(float(value)):
-        raise ValueError(f"{entry}[{name!r}]: values must be finite numbers "
-                         f"[{ServoParams.describe(name)['unit']}], got {show(value)}")
+        raise ValueError(f"{entry}[{name!r}]: values must be finite numbers"
+                         f"{unit_label(ServoParams.describe(name)['unit'])}, got {show(value)}")
     v = float(value)
     if not _in_range(name, v):
         raise ValueError(f"{entry}[{name!r}]: {v:g} is outside the documented range of "

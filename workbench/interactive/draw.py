@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from workbench.linear.loop import gm_cell, gm_phrase
 from workbench.model.valve import U_CENTRE
 from workbench.plotting import PALETTE, style
 
@@ -124,7 +125,7 @@ def draw_bode(fig, analysis: LoopAnalysis):
         ax_p.semilogx(a.omega, a.phase_deg, color=PALETTE[0])
         if math.isfinite(m.gm_db) and math.isfinite(m.w_pc):
             ax_m.plot([m.w_pc, m.w_pc], [-m.gm_db, 0.0], color=GM_COLOR, lw=3,
-                      label=f"gain margin {m.gm_db:.1f} dB at {m.w_pc:.1f} rad/s")
+                      label=gm_phrase(m.gm_db, m.w_pc))
         if math.isfinite(m.pm) and math.isfinite(m.w_gc):
             ph_gc = float(np.interp(math.log(m.w_gc), np.log(a.omega), a.phase_deg))
             ref = ph_gc - m.pm                  # the -180 deg line (mod 360) of the unwrapping
@@ -271,8 +272,7 @@ def margins_text(analysis: LoopAnalysis) -> str:
     'gain margin 54.0 dB at 107.9 rad/s, phase margin 89.7 d'
     """
     m = analysis.margins
-    gm = (f"gain margin {m.gm_db:.1f} dB at {m.w_pc:.1f} rad/s" if math.isfinite(m.gm_db)
-          else "gain margin infinite (no phase crossover)")
+    gm = gm_phrase(m.gm_db, m.w_pc)
     pm = (f"phase margin {m.pm:.1f} deg at {m.w_gc:.3g} rad/s" if math.isfinite(m.w_gc)
           else "no gain crossover")
     verdict = "stable" if analysis.stable else "UNSTABLE"
@@ -300,7 +300,7 @@ def design_text(response: DesignResponse) -> str:
     run = (f"IAE = {response.iae * 1e3:.1f} mm s, rise {fmt(response.rise_time)} s, "
            f"overshoot {fmt(response.overshoot, 1e3, 2)} mm, |e| from 1 s after an edge "
            f"{fmt(response.error_after, 1e3, 3)} mm")
-    gm = " / ".join("inf" if math.isinf(g) else f"{g:.1f}" for g in la.gm_db)
+    gm = " / ".join(gm_cell(g) for g in la.gm_db)
     pm = " / ".join("none" if math.isnan(p) else f"{p:.1f}" for p in la.pm)
     where = " / ".join(f"{y * 1e3:+.0f}" if y else "0" for y in la.y0)
     verdict = "meets" if response.meets else "MISSES"

@@ -89,8 +89,8 @@ from .frozen import (GAIN_DT, Y_GRID, RestModels, check_frozen, frozen_gain_marg
                      margins_from_response,
                      max_pole_magnitudes, pid_frequency_response)
 from .loop import (PID_STATE_NAMES, LoopMargins, closed_loop, closed_loop_poles, discretize,
-                   kp_locus, loop_frd, loop_transfer, margins, max_pole_magnitude, pid_ss, pid_tf,
-                   stable_kp_range)
+                   gm_cell, gm_phrase, kp_locus, loop_frd, loop_transfer, margins,
+                   max_pole_magnitude, pid_ss, pid_tf, stable_kp_range)
 from .plant import (MODE_KINDS, Mode, PlantStructure, linearize, modes,
                     natural_frequency_estimate, structure, sweep, viscous_only)
 from .validation import StepComparison, compare_step, kink_error, linear_step
@@ -105,4 +105,4 @@ __all__ = ["STATE_NAMES", "REST_TOL", "PID_STATE_NAMES", "linearize",
            "stable_kp_range", "kp_locus", "linear_step", "StepComparison", "compare_step",
            "kink_error", "viscous_only", "RestModels", "frozen_gain_margins", "check_frozen",
            "GAIN_DT", "Y_GRID", "CentreComparison", "centre_comparison", "centre_rates",
-           "plot_centre_comparison"]
+           "plot_centre_comparison", "gm_cell", "gm_phrase"]

@@ -385,6 +385,46 @@ def max_pole_magnitude(lin, pid, Ts: float = 1e-3) -> float:
     return float(np.abs(closed_loop_poles(lin, pid, Ts)).max())
 
 
+def gm_cell(gm_db: float, digits: int = 1) -> str:
+    """A gain margin [dB] for a table cell: ``9.1``, ``inf`` (no phase crossover), ``none``
+    (nan), and a negative one labelled ``-100.1 (lower)``: a lower gain margin, the loop
+    tolerates a gain *decrease* by that much (it is conditionally stable: a gain reduced by
+    more destabilises it), not a loop already unstable.
+
+    Examples
+    --------
+    >>> gm_cell(9.14), gm_cell(-100.116), gm_cell(float("inf"))
+    ('9.1', '-100.1 (lower)', 'inf')
+    """
+    if math.isnan(gm_db):
+        return "none"
+    if math.isinf(gm_db):
+        return "inf" if gm_db > 0 else "-inf (lower)"
+    return f"{gm_db:.{digits}f}" + (" (lower)" if gm_db < 0 else "")
+
+
+def gm_phrase(gm_db: float, w_pc: float | None = None, digits: int = 1) -> str:
+    """A gain margin [dB] (at the phase crossover `w_pc` [rad/s]) in words, a negative one
+    as the lower gain margin it is.
+
+    Examples
+    --------
+    >>> gm_phrase(54.04, 107.9)
+    'gain margin 54.0 dB at 107.9 rad/s'
+    >>> gm_phrase(-100.12, 0.1378)
+    'lower gain margin -100.1 dB at 0.1 rad/s (tolerates a gain decrease of 100.1 dB)'
+    """
+    at = "" if w_pc is None or not math.isfinite(w_pc) else f" at {w_pc:.1f} rad/s"
+    if math.isnan(gm_db):
+        return "no gain margin (none found)"
+    if math.isinf(gm_db):
+        return "gain margin infinite (no phase crossover)"
+    if gm_db < 0:
+        return (f"lower gain margin {gm_db:.{digits}f} dB{at} (tolerates a gain decrease of "
+                f"{-gm_db:.{digits}f} dB)")
+    return f"gain margin {gm_db:.{digits}f} dB{at}"
+
+
 @dataclass(frozen=True)
 class LoopMargins:
     """Stability margins of a discrete loop (``control.stability_margins``).
@@ -394,7 +434,8 @@ class LoopMargins:
     gm : float
         Gain margin [-] (factor; inf if the phase never crosses -180 deg).
     gm_db : float
-        Gain margin [dB].
+        Gain margin [dB]; negative for a lower gain margin (the loop tolerates a gain
+        decrease by that much, :func:`gm_cell`).
     pm : float
         Phase margin [deg].
     sm : float

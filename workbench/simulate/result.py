@@ -1,4 +1,22 @@
-"""The result of a closed-loop run, and its CSV form."""
+"""The result of a closed-loop run, and its CSV form.
+
+The CSV columns carry their units in their names, as the ensemble files do: ``t_s``, ``r_m``,
+``y_m``, ``v_m_s``, ``pa_Pa``, ``pb_Pa`` (further states likewise, e.g. ``Ta_K``), ``u_V``,
+``mode``, ``events``, the measurements ``meas_y_m``, ... and the controller's internals with
+the units it declares (``e_m``, ``du_V``, ``u_raw_V``; a name without a declared unit stays
+bare). A ``# columns:`` line maps every column to its signal and unit (JSON), so
+:func:`read_csv` gives the signals back by name; files written before the units were in the
+names (columns ``t, r, y, v, pa, pb, u, ...``) are read as well.
+
+Examples
+--------
+>>> import workbench as wb
+>>> res = wb.simulate(wb.Plant(), wb.IncrementalPID.table4(), wb.reference.step(0.01), 0.01)
+>>> res.state_names, res.state_units
+(('y', 'v', 'pa', 'pb'), ('m', 'm/s', 'Pa', 'Pa'))
+>>> list(res.columns())
+['t_s', 'r_m', 'y_m', 'v_m_s', 'pa_Pa', 'pb_Pa', 'u_V', 'mode', 'events', 'e_m', 'du_V', 'u_raw_V']
+"""
 from __future__ import annotations
 
 import json
@@ -12,7 +30,7 @@ from ..controllers.base import MEAS_NAMES, MEAS_UNITS
 from ..model.plant import MODE_NAMES, STATE_NAMES
 from ..model.compiled import BASE
 
-__all__ = ["SimulationResult", "read_csv", "state_keys"]
+__all__ = ["SimulationResult", "read_csv", "state_keys", "column_name"]
 
 #: Rows written per block when a CSV is streamed.
 _BLOCK = 20000
@@ -25,6 +43,26 @@ def state_keys(names) -> tuple:
     return tuple(n.lower() if n in ("Pa", "Pb") else n for n in names)
 
 
+
+def column_name(name: str, unit: str | None) -> str:
+    """The CSV column of signal `name` in `unit`: ``name_unit`` with the unit written as an
+    identifier (``m/s`` -> ``m_s``, ``m s^2`` -> ``m_s2``, ``%`` -> ``pct``); a dimensionless
+    or unknown unit (``-``, ``""``, None) adds nothing.
+
+    Examples
+    --------
+    >>> column_name("v", "m/s"), column_name("pa", "Pa"), column_name("mode", "-")
+    ('v_m_s', 'pa_Pa', 'mode')
+    """
+    if not unit or unit == "-":
+        return name
+    text = unit.replace("%", "pct").replace("^", "")
+    for ch in "/ *()":
+        text = text.replace(ch, "_")
+    text = "_".join(part for part in text.split("_") if part)
+    return f"{name}_{text}"
+
+
 class SimulationResult:
     """Every signal of a closed-loop run, one value per recorded sample.
 
@@ -35,7 +73,10 @@ class SimulationResult:
     r : ndarray
         Reference [m].
     x : ndarray, shape (n, nx)
-        The state [y [m], v [m/s], Pa [Pa], Pb [Pa], ...] at each sample (``state_names``).
+        The state [y [m], v [m/s], pa [Pa], pb [Pa], ...] at each sample (``state_names``).
+    state_names, state_units : tuple of str
+        The states' names, the same as their attributes (``res.pa``; the model's ``Pa`` and
+        ``Pb`` written in lower case), and their units.
     y, v, pa, pb : ndarray
         Position [m], velocity [m/s] and absolute chamber pressures [Pa] (columns of ``x``);
         any further state by its key as an attribute too (:meth:`state`).
@@ -50,6 +91,8 @@ class SimulationResult:
         the switches of the N samples a row stands for.
     internals : dict of ndarray
         The controller's internal signals per sample (e.g. ``e``, ``du``, ``u_raw``).
+    internal_units : dict of str
+        The units of the internals the controller declares (``internals_units``).
     meas : ndarray, shape (n, 4), or None
         What the controller measured [y m, Pa, Pb, Ps Pa] (``MEAS_NAMES``), when the sensors
         were not ideal; None with ideal sensors (the measurement was the true state).
@@ -59,7 +102,8 @@ class SimulationResult:
 
     def __init__(self, t, r, x=None, u=None, mode=None, events=None, internals=None,
                  meta=None, *, state_names=STATE_NAMES, state_units=None, meas=None,
-                 mode_names=MODE_NAMES, y=None, v=None, pa=None, pb=None):
+                 mode_names=MODE_NAMES, y=None, v=None, pa=None, pb=None,
+                 internal_units=None):
         self.t = np.asarray(t, dtype=float)
         self.r = np.asarray(r, dtype=float)
         if x is None:
@@ -67,10 +111,10 @@ class SimulationResult:
                 raise TypeError("SimulationResult needs x or all of y, v, pa, pb")
             x = np.column_stack([np.asarray(c, dtype=float) for c in (y, v, pa, pb)])
         self.x = np.asarray(x, dtype=float)
-        self.state_names = tuple(state_names)
+        self.state_names = state_keys(state_names)
         self.state_units = tuple(state_units) if state_units is not None else \
             _BASE_UNITS[:len(self.state_names)]
-        self.state_keys = state_keys(self.state_names)
+        self.state_keys = self.state_names           # the attribute names (kept: an alias)
         if self.x.ndim != 2 or self.x.shape[1] != len(self.state_names):
             raise ValueError(f"x must have one column per state {self.state_names}, got shape "
                              f"{self.x.shape}")
@@ -78,6 +122,7 @@ class SimulationResult:
         self.mode = np.asarray(mode, dtype=np.int64)
         self.events = None if events is None else np.asarray(events, dtype=np.int64)
         self.internals = dict(internals or {})
+        self.internal_units = {k: str(v) for k, v in dict(internal_units or {}).items()}
         self.meta = dict(meta or {})
         self.meas = None if meas is None else np.asarray(meas, dtype=float)
         self.mode_names = tuple(mode_names)
@@ -87,16 +132,19 @@ class SimulationResult:
                 f"states {', '.join(self.state_names)})")
 
     def __getattr__(self, name):
-        keys = self.__dict__.get("state_keys", ())
+        keys = self.__dict__.get("state_names", ())
         if name in keys:
             return self.__dict__["x"][:, keys.index(name)]
-        raise AttributeError(f"'SimulationResult' object has no attribute {name!r}")
+        hint = ""
+        if state_keys((name,))[0] in keys:
+            hint = f" (the states are {', '.join(keys)}: res.{state_keys((name,))[0]})"
+        raise AttributeError(f"'SimulationResult' object has no attribute {name!r}{hint}")
 
     def state(self, name: str) -> np.ndarray:
-        """The state column `name` (a state name like ``"Pa"`` or its key ``"pa"``)."""
-        for names in (self.state_names, self.state_keys):
-            if name in names:
-                return self.x[:, names.index(name)]
+        """The state column `name` (``"pa"``, or the model's name ``"Pa"``)."""
+        key = state_keys((name,))[0]
+        if key in self.state_names:
+            return self.x[:, self.state_names.index(key)]
         raise KeyError(f"no state {name!r}; the states are {', '.join(self.state_names)}")
 
     @property
@@ -119,30 +167,35 @@ class SimulationResult:
         """Friction mode name at sample k."""
         return self.mode_names[int(self.mode[k])]
 
-    def columns(self) -> dict:
-        """Every signal by column name (as :meth:`to_csv` writes them)."""
-        cols = dict(t=self.t, r=self.r)
-        for i, key in enumerate(self.state_keys):
-            cols[key] = self.x[:, i]
-        cols["u"] = self.u
-        cols["mode"] = self.mode
+    def _signals(self):
+        """(signal, unit, values) of every recorded signal, in the CSV's order."""
+        out = [("t", "s", self.t), ("r", "m", self.r)]
+        out += [(k, u, self.x[:, i]) for i, (k, u) in enumerate(zip(self.state_names,
+                                                                    self.state_units))]
+        out += [("u", "V", self.u), ("mode", "-", self.mode)]
         if self.events is not None:
-            cols["events"] = self.events
+            out.append(("events", "-", self.events))
         if self.meas is not None:
-            for i, nm in enumerate(MEAS_NAMES):
-                cols[f"meas_{nm}"] = self.meas[:, i]
+            out += [(f"meas_{nm}", u, self.meas[:, i])
+                    for i, (nm, u) in enumerate(zip(MEAS_NAMES, MEAS_UNITS))]
         for k, val in self.internals.items():
-            cols[k] = val
-        return cols
+            out.append((k, self.internal_units.get(k, "V" if k == "u_raw" else None), val))
+        return out
 
-    def _units(self) -> str:
-        parts = ["t [s]", "r [m]"]
-        parts += [f"{k} [{u}]" for k, u in zip(self.state_keys, self.state_units)]
-        parts += ["u [V]", "mode [" + ", ".join(f"{i}={n}" for i, n in
-                                                 enumerate(self.mode_names)) + "]"]
-        if self.meas is not None:
-            parts += [f"meas_{n} [{u}]" for n, u in zip(MEAS_NAMES, MEAS_UNITS)]
-        return ", ".join(parts)
+    def _column_map(self) -> dict:
+        """CSV column -> (signal, unit), in order (:func:`column_name`; unique)."""
+        out = {}
+        for name, unit, _ in self._signals():
+            col = column_name(name, unit)
+            while col in out:                 # an internal named like a signal: kept apart
+                col = f"internal_{col}"
+            out[col] = (name, unit or "")
+        return out
+
+    def columns(self) -> dict:
+        """Every signal by its CSV column name, units included (as :meth:`to_csv` writes
+        them: ``t_s``, ``y_m``, ``pa_Pa``, ``u_V``, ``e_m``, ...)."""
+        return dict(zip(self._column_map(), (v for _, _, v in self._signals())))
 
     def _write(self, fh) -> None:
         cols = self.columns()
@@ -151,7 +204,9 @@ class SimulationResult:
         fh.write("# states: " + ", ".join(f"{n} [{u}]" for n, u in zip(self.state_names,
                                                                        self.state_units))
                  + "\n")
-        fh.write("# units: " + self._units() + "\n")
+        fh.write("# mode: " + ", ".join(f"{i}={n}" for i, n in enumerate(self.mode_names))
+                 + "\n")
+        fh.write("# columns: " + json.dumps(self._column_map()) + "\n")
         fh.write(",".join(cols) + "\n")
         arrays = [np.asarray(c) for c in cols.values()]
         n = self.t.size
@@ -200,7 +255,7 @@ def read_csv(path) -> SimulationResult:
     except UnicodeDecodeError:
         raise ValueError(f"{path}: not a text (UTF-8) file; expected a workbench simulation "
                          "CSV") from None
-    meta, names, units = {}, None, None
+    meta, names, units, colmap = {}, None, None, None
     body = []
     for ln in lines:
         if ln.startswith("# meta: "):
@@ -208,6 +263,11 @@ def read_csv(path) -> SimulationResult:
                 meta = json.loads(ln[len("# meta: "):])
             except ValueError:
                 raise ValueError(f"{path}: the '# meta:' line is not valid JSON") from None
+        elif ln.startswith("# columns: "):
+            try:
+                colmap = json.loads(ln[len("# columns: "):])
+            except ValueError:
+                raise ValueError(f"{path}: the '# columns:' line is not valid JSON") from None
         elif ln.startswith("# states: "):
             entries = [s.strip() for s in ln[len("# states: "):].split(",")]
             names = tuple(s.split(" [")[0] for s in entries)
@@ -226,6 +286,15 @@ def read_csv(path) -> SimulationResult:
     if data.shape[1] != len(header):
         raise ValueError(f"{path}: {len(header)} column names but {data.shape[1]} values per "
                          "row")
+    internal_units = {}
+    if colmap is not None:                 # units in the names: back to the signal names
+        try:
+            signals = [colmap[c][0] for c in header]
+        except (KeyError, TypeError, IndexError):
+            raise ValueError(f"{path}: the '# columns:' line does not describe the header's "
+                             "columns") from None
+        internal_units = {colmap[c][0]: colmap[c][1] for c in header if colmap[c][1]}
+        header = signals
     cols = {n: data[:, i] for i, n in enumerate(header)}
     names = names or STATE_NAMES
     keys = state_keys(names)
@@ -243,4 +312,5 @@ def read_csv(path) -> SimulationResult:
         raise ValueError(f"{path}: the time column is not finite")
     return SimulationResult(t, r, x, u, mode, None if ev is None else ev.astype(int),
                             internals=cols, meta=meta, state_names=names, state_units=units,
-                            meas=meas)
+                            meas=meas, internal_units={k: v for k, v in internal_units.items()
+                                                       if k in cols})

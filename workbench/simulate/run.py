@@ -259,7 +259,8 @@ def simulate(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e
                 sensors=sensors.settings, model=plant.options.as_dict())
     res = SimulationResult(t[::every], r[::every], X, U, M, E, internals, meta,
                            state_names=model.STATE_NAMES, state_units=model.STATE_UNITS,
-                           meas=None if sensors.ideal else Z)
+                           meas=None if sensors.ideal else Z,
+                           internal_units=getattr(controller, "internals_units", None))
     if status != OK:
         raise _failure(res, status, k_stop, every, x, params, Ts, nsub, controller, plant)
     if model.FRICTION == "lugre":      # the bristles' RK4 limit: warn, the run is no error
@@ -277,7 +278,8 @@ def _failure(res, status, k_stop, every, x, params, Ts, nsub, controller, plant)
                                res.mode[:good], res.events[:good],
                                {k: v[:good] for k, v in res.internals.items()}, res.meta,
                                state_names=res.state_names, state_units=res.state_units,
-                               meas=None if res.meas is None else res.meas[:good])
+                               meas=None if res.meas is None else res.meas[:good],
+                               internal_units=res.internal_units)
     pressure = float(res.x[0, 2]) if res.t.size else params.Ps
     cause = _cause(status, params, Ts, nsub, pressure, controller)
     what = ("the controller's command is not finite" if status == BAD_COMMAND
