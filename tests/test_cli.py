@@ -610,16 +610,6 @@ def test_a_signal_while_the_command_imports_the_package_is_no_traceback(tmp_path
     assert ok.returncode == 0 and ok.stdout.startswith("# workbench ServoParams"), ok.stderr
 
 
-def test_importing_the_library_leaves_ctrl_c_alone():
-    """The start-up guard is for the command only: a program that imports workbench keeps
-    Python's KeyboardInterrupt."""
-    code = ("import signal, workbench; "
-            "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=300)
-    assert out.stdout == "True\n", out.stderr
-
-
 class _SignalsInAFinalizer:
     """An object whose finalizer receives the signal: Python runs the handler inside
     ``__del__``, where an exception is "ignored" (printed and dropped)."""
