@@ -253,7 +253,8 @@ def test_csv_and_nlsys_carry_the_temperatures(tmp_path, wall_plant):
     ({"heat": "polytropic"}, {"n_poly": 1.5}, ParameterError,
      r"n_poly must be <= kappa = 1.4 for heat='polytropic'"),
     ({"heat": "wall"}, {"h_wall": -1.0}, ParameterError, r"h_wall must be >= 0 W/\(m\^2 K\)"),
-    ({"heat": "polytropic"}, {"n_poly": 0.9}, ParameterError, "n_poly must be >= 1 -"),
+    ({"heat": "polytropic"}, {"n_poly": 0.9}, ParameterError,
+         r"^n_poly must be >= 1, got 0\.9$"),
 ])
 def test_bad_heat_inputs(model, params, exc, match):
     with pytest.raises(exc, match=match):
