@@ -188,7 +188,7 @@ def test_bad_input(kw, exc, match):
         tune(args.pop("factory"), args.pop("bounds"), **args)
 
 
-# ------------------------------------------------------------------ engines and objectives that fail
+# ------------------------------------------------------------ engines and objectives that fail
 def _tiny(**kw):
     args = dict(seed=3, maxiter=1, popsize=2, t_end=1.0, margins=False)
     args.update(kw)

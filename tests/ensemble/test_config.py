@@ -194,7 +194,8 @@ def test_a_user_module_is_not_imported_without_opt_in(tmp_path, user_module, cap
 def test_a_user_module_named_by_the_user_is_imported_and_runs(tmp_path, user_module, capsys):
     name, mark = user_module
     spec = tmp_path / "spec.toml"
-    spec.write_text(_spec(f'type = "{name}:make_pid"\nki = 1e-5', "[grid.gains]\nkp = [4.0, 8.0]\n"))
+    spec.write_text(_spec(f'type = "{name}:make_pid"\nki = 1e-5',
+                          "[grid.gains]\nkp = [4.0, 8.0]\n"))
     s = load_spec(spec, allow_modules=(name,))
     assert mark.exists() and s.make_controller(s.run(1)).kp == 8.0
     out = tmp_path / "r.csv"
