@@ -47,7 +47,7 @@ Examples
 ...         params={"C": [0.5, 1.2]})
 Traceback (most recent call last):
 ...
-ValueError: params['C']: 1.2 is outside the documented range of C, (0, 1] -
+ValueError: params['C']: 1.2 is outside the documented range of C, (0, 1]
 """
 from __future__ import annotations
 
@@ -58,7 +58,7 @@ import math
 
 import numpy as np
 
-from .._checks import integer, is_number, number, show
+from .._checks import integer, is_number, number, show, unit_after, unit_label
 from ..options import ModelOptions
 from ..simulate.accuracy import DEFAULT_ACCURACY
 from ..params import ServoParams
@@ -86,13 +86,14 @@ class Run:
 
 # ------------------------------------------------------------------------------ checks
 def field_range(name: str) -> str:
-    """The documented range of a ServoParams field as text, e.g. ``(0, 1] -``."""
+    """The documented range of a ServoParams field as text, e.g. ``(0, 1]`` (C is
+    dimensionless), ``(0, inf) kg``."""
     md = ServoParams.describe(name)
     lo = "-inf" if md["lo"] is None else f"{md['lo']:g}"
     hi = "inf" if md["hi"] is None else f"{md['hi']:g}"
     left = "(" if md["lo"] is None or md["lo_open"] else "["
     right = ")" if md["hi"] is None or md["hi_open"] else "]"
-    return f"{left}{lo}, {hi}{right} {md['unit']}"
+    return f"{left}{lo}, {hi}{right}{unit_after(md['unit'])}"
 
 
 def _in_range(name: str, v: float) -> bool:
@@ -117,8 +118,8 @@ def check_field_value(entry: str, name: str, value) -> float:
     """`value` for ServoParams field `name`, a finite number in its documented range; the
     ValueError names ``entry[name]``."""
     if not is_number(value) or not math.isfinite(float(value)):
-        raise ValueError(f"{entry}[{name!r}]: values must be finite numbers "
-                         f"[{ServoParams.describe(name)['unit']}], got {show(value)}")
+        raise ValueError(f"{entry}[{name!r}]: values must be finite numbers"
+                         f"{unit_label(ServoParams.describe(name)['unit'])}, got {show(value)}")
     v = float(value)
     if not _in_range(name, v):
         raise ValueError(f"{entry}[{name!r}]: {v:g} is outside the documented range of "
@@ -206,6 +207,18 @@ def _check_factory(fn, given, fixed, entry: str, what: str) -> None:
                          f"nor {what}_args gives")
 
 
+def _check_run_memory(t_end: float, Ts: float) -> None:
+    """Refuse runs whose arrays exceed :data:`workbench.simulate.run.MAX_MEMORY` (every run of
+    an ensemble would be refused by ``simulate``), advising what a specification can change."""
+    from ..simulate.run import MAX_MEMORY, estimate_memory
+    n = math.floor(t_end / Ts + 1e-9) + 1.0
+    need = estimate_memory(n, 1, 4, 1, False)       # the least any run needs
+    if need > MAX_MEMORY:
+        raise ValueError(f"t_end / Ts = {t_end:g} s / {Ts:g} s is {n:.4g} samples per run, "
+                         f"about {need / 1e9:.3g} GB each, more than a run may use "
+                         f"({MAX_MEMORY / 1e9:.3g} GB): shorten t_end or lengthen Ts")
+
+
 def _kwargs(entry: str, d) -> dict:
     if d is None:
         return {}
@@ -249,6 +262,7 @@ class Specification:
         self.Ts = number("Ts", Ts, "s", positive=True)
         if self.Ts > self.t_end:
             raise ValueError(f"Ts must be <= t_end = {self.t_end:g} s, got {self.Ts:g}")
+        _check_run_memory(self.t_end, self.Ts)
         if nsub is not None and accuracy is not None:
             raise ValueError(f"give nsub or accuracy, not both (got nsub = {show(nsub)} and "
                              f"accuracy = {show(accuracy)})")

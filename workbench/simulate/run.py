@@ -263,7 +263,8 @@ class Job:
         internals["u_raw"] = UR
         res = SimulationResult(self.t[::every], r[::every], X, U, M, E, internals, self.meta(),
                                state_names=model.STATE_NAMES, state_units=model.STATE_UNITS,
-                               meas=None if self.sensors.ideal else Z)
+                               meas=None if self.sensors.ideal else Z,
+                               internal_units=getattr(controller, "internals_units", None))
         if status != OK:
             raise _failure(res, status, k_stop, every, x, self.params, Ts, nsub, controller,
                            self.plant)
@@ -377,7 +378,8 @@ def _failure(res, status, k_stop, every, x, params, Ts, nsub, controller, plant)
                                res.mode[:good], res.events[:good],
                                {k: v[:good] for k, v in res.internals.items()}, res.meta,
                                state_names=res.state_names, state_units=res.state_units,
-                               meas=None if res.meas is None else res.meas[:good])
+                               meas=None if res.meas is None else res.meas[:good],
+                               internal_units=res.internal_units)
     pressure = float(res.x[0, 2]) if res.t.size else params.Ps
     text, cause, t_bad = failure_text(status, k_stop, x, params, Ts, nsub, controller, plant,
                                       pressure)
