@@ -83,7 +83,7 @@ def test_the_spool_lags_the_command(spool_plant):
     response), not the command; the integrator's RK4 (h = 1/3 ms, wn h = 0.21) tracks it
     within its global error, about (wn h)^4 / 100 of the 2 V step (measured 2.3e-5 V)."""
     op = spool_plant.operating_point()
-    res = wb.simulate(spool_plant, wb.OpenLoop(7.0), 0.0, 0.02, x0=op.x)
+    res = wb.simulate(spool_plant, wb.OpenLoop(7.0), 0.0, 0.02, x0=op.x, nsub=3)
     p = spool_plant.params
     wn, z = p.spool_wn, p.spool_zeta
     wd = wn * math.sqrt(1 - z * z)
@@ -141,11 +141,12 @@ def test_to_nlsys_has_the_added_states(spool_plant):
 def test_a_fast_spool_approaches_the_static_valve():
     """As wn grows the lag vanishes: the pulse run approaches the base model's (the error
     falls by an order of magnitude from 100 Hz to 1 kHz)."""
-    base = wb.simulate(wb.Plant(), wb.IncrementalPID.table4(), wb.reference.pulse(), 3.0)
+    base = wb.simulate(wb.Plant(), wb.IncrementalPID.table4(), wb.reference.pulse(), 3.0,
+                       nsub=3)                       # one step for all three: the lag alone
     errs = []
     for wn in (2 * math.pi * 100, 2 * math.pi * 1000):
         p = wb.ServoParams.consistent().replace(spool_wn=wn)
         res = wb.simulate(wb.Plant(p, model=SPOOL), wb.IncrementalPID.table4(),
-                          wb.reference.pulse(), 3.0)
+                          wb.reference.pulse(), 3.0, nsub=3)
         errs.append(np.abs(res.y - base.y).max())
     assert errs[1] < 0.1 * errs[0]

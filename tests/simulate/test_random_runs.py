@@ -23,7 +23,7 @@ def _run_checked(p: wb.ServoParams, t_end: float) -> str:
     kp = 1.0 / p.y_max                   # 1 V per half stroke: a gain of the right scale
     try:
         res = wb.simulate(wb.Plant(p), wb.IncrementalPID(kp, 0.0, 0.0), ref, t_end, x0=op.x,
-                          u0=op.u)
+                          u0=op.u, nsub=3)        # a fixed step: the runs that blow up too
     except SimulationError as exc:
         # it says when and why, and the partial run it carries is physical up to there
         assert exc.cause and math.isfinite(exc.t) and exc.result is not None

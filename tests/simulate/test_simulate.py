@@ -137,12 +137,17 @@ def test_plot_draws_four_panels(pulse_run):
 
 @pytest.mark.parametrize("preset", ["consistent", "paper"])
 def test_halving_the_step_converges(preset):
-    """Halving the RK4 step (nsub 3 -> 6) changes y by less than the stated 1e-8 m."""
+    """Halving the RK4 step (nsub 3 -> 6) changes y by less than 1e-8 m; the default (the
+    1e-6 m budget) is within its budget of a run with ten times its substeps."""
     pl = wb.Plant(wb.ServoParams.preset(preset))
-    a = wb.simulate(pl, wb.IncrementalPID.table4(), wb.reference.pulse(), 14.0)
+    a = wb.simulate(pl, wb.IncrementalPID.table4(), wb.reference.pulse(), 14.0, nsub=3)
     b = wb.simulate(pl, wb.IncrementalPID.table4(), wb.reference.pulse(), 14.0, nsub=6)
     assert np.max(np.abs(a.y - b.y)) < 1e-8
     assert np.max(np.abs(a.pa - b.pa)) < 0.1           # [Pa]
+    d = wb.simulate(pl, wb.IncrementalPID.table4(), wb.reference.pulse(), 14.0)
+    f = wb.simulate(pl, wb.IncrementalPID.table4(), wb.reference.pulse(), 14.0,
+                    nsub=10 * d.meta["nsub"])
+    assert d.meta["accuracy"] == 1e-6 and np.max(np.abs(d.y - f.y)) < 1e-6
 
 
 def test_python_control_sampled_loop_equals_simulate():
@@ -155,7 +160,7 @@ def test_python_control_sampled_loop_equals_simulate():
     t = np.arange(1501) * Ts
     ref = wb.reference.pulse(period=1.0, delay=0.2)
     resp = ct.input_output_response(loop, t, ref(t), np.concatenate([op.x, [op.u, 0, 0]]))
-    res = wb.simulate(pl, pid, ref, t[-1])
+    res = wb.simulate(pl, pid, ref, t[-1])                # both: the default substeps
     np.testing.assert_allclose(resp.outputs[0], res.y, atol=1e-9)
     np.testing.assert_allclose(resp.outputs[1], res.u, atol=1e-9)
     assert np.ptp(res.y) > 1e-3
@@ -251,7 +256,7 @@ def test_a_microgram_slider_stops_with_the_cause_named():
     p = dataclasses.replace(wb.ServoParams.consistent(), mass=1e-6)
     with pytest.raises(wb.SimulationError, match=r"left the physical range .*likely cause: the "
                        r"integration step Ts/nsub = 0\.000333 s is too long .*mass 1e-06 kg") as e:
-        wb.simulate(wb.Plant(p), wb.IncrementalPID.table4(), wb.reference.pulse(), 2.0)
+        wb.simulate(wb.Plant(p), wb.IncrementalPID.table4(), wb.reference.pulse(), 2.0, nsub=3)
     part = e.value.result                      # the run up to the stop, every value finite
     assert part.t.size > 0 and np.isfinite(part.x).all() and (part.x[:, 2:4] > 0).all()
     assert e.value.t == pytest.approx(part.t[-1] + 1e-3)
@@ -261,7 +266,20 @@ def test_an_hour_long_sample_stops_with_the_cause_named():
     with pytest.raises(wb.SimulationError, match=r"t = 1000 s: the state left the physical "
                        r"range .*likely cause: the integration step Ts/nsub = 333 s is too long"):
         wb.simulate(wb.Plant(), wb.IncrementalPID.table4(), wb.reference.step(0.05), 5000.0,
-                    Ts=1000.0)
+                    Ts=1000.0, nsub=3)
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("kw", [dict(Ts=1000.0), dict(plant=wb.ServoParams.consistent()
+                                                          .replace(mass=1e-6))],
+                         ids=["hour-long-sample", "microgram-slider"])
+def test_with_the_default_budget_such_rigs_are_refused_before_the_run(kw):
+    """The default accuracy budget asks RK4 to stay stable on the plant's fastest mode: a rig
+    that needs more than MAX_NSUB substeps is a ValueError saying so, before any run."""
+    plant = wb.Plant(kw.pop("plant", None))
+    with pytest.raises(ValueError, match=r"accuracy = 1e-06 m cannot be met with up to 1000 "
+                                         r"substeps .*RK4 needs \d+ substeps to stay stable"):
+        wb.simulate(plant, wb.IncrementalPID.table4(), wb.reference.step(0.01), 5000.0, **kw)
 
 
 def test_a_diverging_learning_rate_stops_at_the_first_bad_command():

@@ -60,7 +60,7 @@ import numpy as np
 
 from .._checks import integer, is_number, number, show, unit_after, unit_label
 from ..options import ModelOptions
-from ..simulate.accuracy import DEFAULT_ACCURACY
+from ..model.accuracy import DEFAULT_ACCURACY
 from ..params import ServoParams
 from ..reference import Reference, as_reference
 from .distributions import Distribution, distribution_from_dict

@@ -120,7 +120,7 @@ def lugre_nsub(params, v_max: float, Ts: float = 1e-3, margin: float = 1.0) -> i
 
 
 def nsub_advice(params, v_max: float, Ts: float) -> int:
-    """The law's advice to the accuracy budget (:mod:`workbench.simulate.accuracy`): the
+    """The law's advice to the accuracy budget (:mod:`workbench.model.accuracy`): the
     substeps its bristles need up to the speed `v_max` [m/s], with the margin that
     :func:`check_substep` keeps (:data:`SUBSTEP_MARGIN`)."""
     return lugre_nsub(params, max(v_max, 1e-6) / SUBSTEP_MARGIN, Ts)

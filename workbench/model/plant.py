@@ -25,7 +25,8 @@ STICK, BAND, SLIP, ENDSTOP = _M.STICK, _M.BAND, _M.SLIP, _M.ENDSTOP
 MODE_NAMES = _M.MODE_NAMES
 #: State names of the base model.
 STATE_NAMES = _M.STATE_NAMES
-#: Default RK4 substeps per 1 ms sample (step 1/3 ms); see :mod:`workbench.simulate`.
+#: RK4 substeps per 1 ms sample (step 1/3 ms) of the record replays and identification, which
+#: fix them; the simulator picks its own from an accuracy budget (:mod:`workbench.model.accuracy`).
 DEFAULT_NSUB = 3
 
 
@@ -64,7 +65,7 @@ def classify(params: ServoParams, x) -> str:
     return Plant(params).mode(x)
 
 
-def advance(params: ServoParams, x, u: float, Ts: float = 1e-3, nsub: int = DEFAULT_NSUB):
+def advance(params: ServoParams, x, u: float, Ts: float = 1e-3, nsub: int | None = None):
     """The sampled plant: state after Ts [s] with the command u [V] held (numpy array)."""
     return Plant(params).step(x, u, Ts, nsub)
 
@@ -243,8 +244,9 @@ class Plant:
         return np.vectorize(lambda a, b, c, d: self.model.gap_flow(a, b, c, d, self.p)[0],
                             otypes=[float])(P1, P2, rho, L)
 
-    def step(self, x, u: float, Ts: float = 1e-3, nsub: int = DEFAULT_NSUB) -> np.ndarray:
-        """State after one sample Ts [s] with u [V] held (the simulator's integrator).
+    def step(self, x, u: float, Ts: float = 1e-3, nsub: int | None = None) -> np.ndarray:
+        """State after one sample Ts [s] with u [V] held (the simulator's integrator; nsub RK4
+        substeps, by default those of :func:`workbench.simulate`'s accuracy budget).
 
         Examples
         --------
@@ -253,11 +255,17 @@ class Plant:
         ...
         ValueError: Ts must be > 0 s, got -0.001
         """
-        Ts, nsub = check_step(Ts, nsub)
+        Ts, nsub = check_step(Ts, self.default_nsub(Ts) if nsub is None else nsub)
         x1, _ = self.kernels.advance(self._state(x), _check_u(u), self.p, Ts, nsub)
         return np.array(x1)
 
-    def to_nlsys(self, dt: float | None = None, nsub: int = DEFAULT_NSUB,
+    def default_nsub(self, Ts: float) -> int:
+        """The RK4 substeps per sample of Ts [s] that :func:`workbench.simulate` uses by default
+        (the accuracy budget :data:`workbench.model.accuracy.DEFAULT_ACCURACY`)."""
+        from .accuracy import DEFAULT_ACCURACY, substeps
+        return substeps(self, Ts, DEFAULT_ACCURACY)
+
+    def to_nlsys(self, dt: float | None = None, nsub: int | None = None,
                  v_smooth: float | None = None, name: str | None = None, *,
                  friction: str | None = None):
         """The plant as a python-control :class:`~control.NonlinearIOSystem`.
@@ -269,8 +277,9 @@ class Plant:
             exactly like :func:`simulate` (hybrid friction, end stops). None: a
             continuous-time system for :func:`control.linearize` and continuous simulation,
             with the friction that `friction` names (no stiction, no end stops in either).
-        nsub : int
-            RK4 substeps per sample for the sampled plant.
+        nsub : int, optional
+            RK4 substeps per sample for the sampled plant (default: those of
+            :func:`workbench.simulate`, :meth:`default_nsub`).
         v_smooth : float, optional
             Velocity scale of the ``"tanh"`` friction [m/s] (default 1e-3 m/s).
         name : str, optional
@@ -366,7 +375,7 @@ class Plant:
                 raise ValueError("v_smooth is for the continuous-time system (dt=None)")
             friction = "hybrid"
             dt = number("dt", dt, "s", positive=True)
-            nsub = integer("nsub", nsub, minimum=1)
+            nsub = self.default_nsub(dt) if nsub is None else integer("nsub", nsub, minimum=1)
             p = self.p
 
             def upd(t, x, u, params):

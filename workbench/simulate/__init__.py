@@ -4,7 +4,7 @@ difference-equation runs.
 * :func:`simulate` (:mod:`workbench.simulate.run`) runs the sampled loop; :func:`prepare`
   checks and packs a run without running it; many prepared runs go through one compiled call
   in :func:`workbench.simulate.batch.run_jobs` (the ensembles' batch path);
-* :func:`substeps` (:mod:`workbench.simulate.accuracy`): the substeps an accuracy budget
+* :func:`substeps` (:mod:`workbench.model.accuracy`): the substeps an accuracy budget
   needs;
 * :class:`SimulationResult` and :func:`read_csv` (:mod:`workbench.simulate.result`);
 * :class:`Sensors`, :class:`SensorModel`, :class:`PressureSensor`
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from .difference import DifferenceRun, book_plant, run_difference_plant
 from .result import SimulationResult, read_csv
-from .accuracy import substeps
+from ..model.accuracy import substeps
 from .run import MAX_MEMORY, estimate_memory, prepare, simulate
 from .sensors import PressureSensor, SensorModel, Sensors
 

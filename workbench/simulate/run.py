@@ -5,12 +5,14 @@ At each sample k (t_k = k Ts) the plant state x(t_k) is read and measured throug
 saturates it to 0-10 V, and the held command drives the plant to t_(k+1) through
 :mod:`workbench.model.hybrid` (RK4 with ``nsub`` substeps and located mode switches).
 
-Accuracy: with the default ``nsub = 3`` (RK4 step 1/3 ms at Ts = 1 ms) the position differs
-from a run with a 10x finer step by less than 1e-8 m and the pressures by less than 0.1 Pa
-over the paper's 40 s pulse run, for both presets (``python -m analysis bench`` measures it;
-the test suite checks that halving the step changes y by less than 1e-8 m). Mode switches
-(breakaway, re-stick, band edge, end stop) are located inside the step, so the error falls
-with the step instead of being set by the switching.
+Accuracy: by default the number of RK4 substeps per sample is the fewest whose error estimate
+meets a budget of 1e-6 m on the position (``accuracy=``; :mod:`workbench.model.accuracy`
+chooses it per rig by step doubling on a full-valve probe): one substep on the nominal rig, whose
+40 s pulse run then differs from a run with a 30x finer step by about 1e-8 m; ``nsub=3`` (the
+default of earlier versions) gives about 2e-10 m. ``nsub=`` fixes the count instead. Mode
+switches (breakaway, re-stick, band edge, end stop) are located inside the step, so the error
+falls with the step instead of being set by the switching; a run that creeps in a stick-slip
+cycle or flips a grazing switch is sensitive at any step (the accuracy module's notes).
 
 Compiled controllers (:mod:`workbench.controllers.base`) run inside one compiled loop; any
 other object with ``step(r, meas) -> u`` runs in a Python loop around the same compiled
@@ -32,11 +34,12 @@ from .._checks import integer, is_number, number, show
 from ..controllers.base import (N_MEAS, call_reset, check_compiled, is_compiled,
                                 kernel_index_error)
 from ..errors import SimulationError
-from ..model.plant import DEFAULT_NSUB, Plant
+from ..model.plant import Plant
 from ..options import ModelOptions
 from ..params import ServoParams
 from ..reference import as_reference
 from .loop import BAD_COMMAND, OK, compiled_loop, run_python
+from ..model.accuracy import DEFAULT_ACCURACY, substeps
 from .result import SimulationResult
 from .sensors import Sensors
 
@@ -134,8 +137,7 @@ def simulate(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e
     Ts : float
         Sample time [s]. Default 1e-3.
     nsub : int, optional
-        RK4 substeps per sample. Default 3 (see the module's accuracy note), or chosen by
-        `accuracy`.
+        RK4 substeps per sample. Default: the fewest that meet `accuracy`.
     u0 : float, optional
         Command [V] the controller starts from. Default: the operating-point voltage.
     sensors : Sensors, optional
@@ -150,8 +152,10 @@ def simulate(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e
         Plant, it must be the plant's own model (or None).
     accuracy : float, optional
         A budget on the position error [m] instead of a substep count: nsub is the fewest
-        substeps whose error estimate is within it (:mod:`workbench.simulate.accuracy`;
-        ``1e-6`` m is enough for positioning to 0.05 mm). Give nsub or accuracy, not both.
+        substeps whose error estimate is within it (:mod:`workbench.model.accuracy`).
+        Default 1e-6 m (:data:`~workbench.model.accuracy.DEFAULT_ACCURACY`: enough for
+        positioning to 0.05 mm; one substep on the nominal rig). Give nsub or accuracy, not
+        both.
 
     Returns
     -------
@@ -300,13 +304,14 @@ def prepare(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e-
     ref = as_reference(reference)
     t_end = number("t_end", t_end, "s", positive=True)
     Ts = number("Ts", Ts, "s", positive=True)
-    if accuracy is not None:
-        if nsub is not None:
-            raise ValueError(f"give nsub or accuracy, not both (got nsub = {show(nsub)} and "
-                             f"accuracy = {show(accuracy)})")
-        accuracy = number("accuracy", accuracy, "m", positive=True)
+    if accuracy is not None and nsub is not None:
+        raise ValueError(f"give nsub or accuracy, not both (got nsub = {show(nsub)} and "
+                         f"accuracy = {show(accuracy)})")
+    if nsub is None:
+        accuracy = number("accuracy", DEFAULT_ACCURACY if accuracy is None else accuracy, "m",
+                          positive=True)
     else:
-        nsub = integer("nsub", DEFAULT_NSUB if nsub is None else nsub, minimum=1)
+        nsub = integer("nsub", nsub, minimum=1)
     every = integer("record_every", record_every, minimum=1)
     max_memory = number("max_memory", max_memory, "bytes", positive=True)
     if sensors is None:
@@ -345,7 +350,6 @@ def prepare(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e-
                          f"[-{params.y_max:g}, {params.y_max:g}] m, got {r[k]:g} m at "
                          f"t = {t[k]:g} s")
     if accuracy is not None:
-        from .accuracy import substeps
         nsub = substeps(plant, Ts, accuracy, op.x)
     job = Job()
     job.plant, job.params, job.controller, job.compiled = plant, params, controller, compiled

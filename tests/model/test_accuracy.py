@@ -1,4 +1,4 @@
-"""The accuracy budget (workbench.simulate.accuracy): the substeps it picks keep a run within
+"""The accuracy budget (workbench.model.accuracy): the substeps it picks keep a run within
 the budget of the same run with ten times as many substeps, over random parameter sets within
 the documented ranges and over the ensembles study's spread (issue 21, item 2)."""
 import math
@@ -8,9 +8,9 @@ import pytest
 
 import workbench as wb
 from workbench.errors import OperatingPointError, SimulationError
-from workbench.simulate.accuracy import MAX_NSUB, SAFETY, probe_error, substeps
+from workbench.model.accuracy import MAX_NSUB, SAFETY, probe_error, substeps
 
-from ..model.test_operating import draw_params
+from .test_operating import draw_params
 
 
 def test_the_nominal_rig_needs_one_substep_at_a_micrometre_and_more_for_tighter_budgets():
