@@ -138,17 +138,15 @@ def _param_lines(used, indent="    "):
             if s in used]
 
 
-def _side_functions(side, exprs_by_mode, doc_by_mode, states=STATES):
-    """The hot path of one valve side, split in two so the simulator pays for the parts that
-    depend only on the held command and the parameters once per sample:
+def _side_parts(exprs_by_mode, states=STATES) -> dict:
+    """The common-subexpression elimination of one valve side's rates, split for the hot
+    path (what :func:`_side_functions` prints as Python and :mod:`workbench.export` prints
+    as C, from the same expressions).
 
-    * ``consts_<side>(u, p)``: those subexpressions, as a tuple of :data:`N_CONSTS` floats;
-    * ``core_<side>_<mode>(y, v, P_a, P_b, s_v, p, c)``: dx/dt from the state and the tuple;
-    * ``f_<side>_<mode>(y, v, P_a, P_b, u, s_v, p)``: the plain form, the two composed.
-
-    One common-subexpression elimination over the three modes of the side names the shared
-    constants once."""
-    pr = _Printer()
+    Returns a dict: ``repl`` (the replacements, in order), ``is_const`` (replacement ->
+    depends on (u, p) only), ``consts`` (the per-sample constants, in tuple order, the
+    command ``u`` last when a rate uses it outside them), ``used_p`` (the parameters the
+    constants use) and ``modes``: (mode, reduced rates, symbols the mode needs) per mode."""
     modes = list(exprs_by_mode)
     flat = [_one_power(e) for m in modes for e in exprs_by_mode[m]]
     repl, reduced = sp.cse(flat, symbols=sp.numbered_symbols("t"))
@@ -167,23 +165,9 @@ def _side_functions(side, exprs_by_mode, doc_by_mode, states=STATES):
         *(deps[t] for t in deps if not is_const[t]))
     if u in loose:
         consts.append(u)
-    out = []
-    # consts function: every constant used by any mode
     used_p = set().union(*(deps[t] for t in consts if t in deps)) if consts else set()
-    body = ["@jit(inline='always')",
-            f"def consts_{side}(u, p):",
-            f'    """Subexpressions of the {side}-side f that depend only on the command u [V]'
-            f" and the parameters p;\n    computed once per sample. Returns a tuple of "
-            f'N_CONSTS floats."""']
-    body += _param_lines(used_p)
-    for sym, e in repl:
-        if is_const[sym]:
-            body.append(f"    {sym} = {pr.doprint(e)}")
-    # padded to the module's length by _pad_consts once both sides are known
-    items = [str(t) for t in consts] or ["0.0"]
-    body.append(f"    return ({', '.join(items)}{_PAD.format(len(items))})")
-    out.append("\n".join(body))
     n = len(exprs_by_mode[modes[0]])
+    per_mode = []
     for j, mode in enumerate(modes):
         red = reduced[j * n:(j + 1) * n]
         need = set().union(*(e.free_symbols for e in red))
@@ -197,6 +181,39 @@ def _side_functions(side, exprs_by_mode, doc_by_mode, states=STATES):
                     if new:
                         need |= new
                         changed = True
+        per_mode.append((mode, red, need))
+    return dict(repl=repl, is_const=is_const, consts=consts, used_p=used_p, modes=per_mode)
+
+
+def _side_functions(side, exprs_by_mode, doc_by_mode, states=STATES):
+    """The hot path of one valve side, split in two so the simulator pays for the parts that
+    depend only on the held command and the parameters once per sample:
+
+    * ``consts_<side>(u, p)``: those subexpressions, as a tuple of :data:`N_CONSTS` floats;
+    * ``core_<side>_<mode>(y, v, P_a, P_b, s_v, p, c)``: dx/dt from the state and the tuple;
+    * ``f_<side>_<mode>(y, v, P_a, P_b, u, s_v, p)``: the plain form, the two composed.
+
+    One common-subexpression elimination over the three modes of the side names the shared
+    constants once (:func:`_side_parts`)."""
+    pr = _Printer()
+    parts = _side_parts(exprs_by_mode, states)
+    repl, is_const, consts = parts["repl"], parts["is_const"], parts["consts"]
+    out = []
+    # consts function: every constant used by any mode
+    body = ["@jit(inline='always')",
+            f"def consts_{side}(u, p):",
+            f'    """Subexpressions of the {side}-side f that depend only on the command u [V]'
+            f" and the parameters p;\n    computed once per sample. Returns a tuple of "
+            f'N_CONSTS floats."""']
+    body += _param_lines(parts["used_p"])
+    for sym, e in repl:
+        if is_const[sym]:
+            body.append(f"    {sym} = {pr.doprint(e)}")
+    # padded to the module's length by _pad_consts once both sides are known
+    items = [str(t) for t in consts] or ["0.0"]
+    body.append(f"    return ({', '.join(items)}{_PAD.format(len(items))})")
+    out.append("\n".join(body))
+    for mode, red, need in parts["modes"]:
         lines = ["@jit(inline='always')",
                  f"def core_{side}_{mode}(x, s_v, p, c):",
                  f'    """{doc_by_mode[mode].rstrip()}\n\n    Core form: u enters through '

@@ -34,7 +34,8 @@ from pathlib import Path
 from ._checks import is_number, show
 from ._io import atomic_write_text
 
-__all__ = ["ServoParams", "ParameterError", "ERRATA_FIELDS", "PARAM_ORDER"]
+__all__ = ["ServoParams", "ParameterError", "ERRATA_FIELDS", "PARAM_ORDER", "RELATIONS",
+           "valve_flow"]
 
 
 class ParameterError(ValueError):
@@ -264,25 +265,15 @@ class ServoParams:
     def __post_init__(self):
         for f in dataclasses.fields(self):
             object.__setattr__(self, f.name, _check_field(f, getattr(self, f.name)))
-        if self.Ps <= self.Pe:
-            raise ParameterError(
-                f"Ps must be above the atmosphere Pe = {self.Pe:g} Pa, got {self.Ps!r}")
-        if self.x_max >= self.L0:
-            raise ParameterError(
-                f"x_max must be < L0 = {self.L0:g} m (Eqs. 20-21), got {self.x_max!r}")
-        if self.gap >= self.d_s:
-            raise ParameterError(f"gap must be < d_s = {self.d_s:g} m, got {self.gap!r}")
-        if self.Fdf > self.Fsfmax:
-            raise ParameterError(
-                f"Fdf must be <= Fsfmax = {self.Fsfmax:g} N (static friction is the larger), "
-                f"got {self.Fdf!r}")
+        for name, op, other, words, note in RELATIONS:
+            v, w = getattr(self, name), getattr(self, other)
+            if not _RELATION_OK[op](v, w):
+                unit = self.describe(other)["unit"]
+                raise ParameterError(f"{name} must be {words or op} {other} = {w:g} {unit}"
+                                     f"{note}, got {v!r}")
         from .model.valve import U_CENTRE      # here: workbench.model imports params
         if self.q(U_CENTRE) <= 0.0:
             raise ParameterError("q1..q4 must give a positive valve flow q(5 V)")
-        if self.Fc > self.Fs:      # the Stribeck curve falls from Fs to Fc
-            raise ParameterError(
-                f"Fc must be <= Fs = {self.Fs:g} N (the Stribeck curve falls from the static "
-                f"level), got {self.Fc!r}")
 
     # ------------------------------------------------------------------ helpers
     def replace(self, **changes) -> "ServoParams":
@@ -295,7 +286,7 @@ class ServoParams:
 
     def q(self, a: float) -> float:
         """Measured valve flow q(a) [L/min ANR] at opening a = |u - 5| [V] (Eq. 4)."""
-        return ((self.q4 * a + self.q3) * a + self.q2) * a * a + self.q1 * a
+        return valve_flow(self.q1, self.q2, self.q3, self.q4, a)
 
     @property
     def y_max(self) -> float:
@@ -428,6 +419,26 @@ class ServoParams:
             raise ParameterError(f"{path}: {exc}") from None
         except TypeError as exc:
             raise TypeError(f"{path}: {exc}") from None
+
+
+#: The relations between fields that every parameter set satisfies, checked after each field's
+#: own range: (field, operator, other field, words for the operator in the message, a note).
+#: The FMU export (:mod:`workbench.export.fmu`) checks the same table in C.
+RELATIONS = (
+    ("Ps", ">", "Pe", "above the atmosphere", ""),
+    ("x_max", "<", "L0", "", " (Eqs. 20-21)"),
+    ("gap", "<", "d_s", "", ""),
+    ("Fdf", "<=", "Fsfmax", "", " (static friction is the larger)"),
+    ("Fc", "<=", "Fs", "", " (the Stribeck curve falls from the static level)"),
+)
+_RELATION_OK = {">": lambda a, b: a > b, "<": lambda a, b: a < b,
+                "<=": lambda a, b: a <= b, ">=": lambda a, b: a >= b}
+
+
+def valve_flow(q1, q2, q3, q4, a):
+    """Measured valve flow q(a) = q1 a + q2 a^2 + q3 a^3 + q4 a^4 [L/min ANR] at the opening
+    a [V] (Eq. 4), in Horner form; plain arithmetic (the FMU export translates it to C)."""
+    return ((q4 * a + q3) * a + q2) * a * a + q1 * a
 
 
 def _kind(value) -> str:

@@ -44,8 +44,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._types import (BOOL, F64, I64, Arr, Scalar, Tup, ctype, helper_source, mangle, typedefs,
-                     unify)
+from ._types import (BOOL, F64, HELPERS, I64, Arr, Scalar, Tup, ctype, helper_source, mangle,
+                     typedefs, unify)
 
 __all__ = ["Program", "UnsupportedError", "ProvidedC", "MATH_FUNCS", "NUMPY_FUNCS", "literal",
            "C_RESERVED"]
@@ -141,6 +141,8 @@ class ProvidedC:
     ret: object
     source: str
     deps: dict = field(default_factory=dict)
+    argtypes: tuple | None = None
+    types: tuple = ()
 
 
 def _resolve_py(obj):
@@ -203,6 +205,7 @@ class Program:
         self.types: list = []
         self._convs: dict = {}
         self._emitted: list = []
+        self._names.update(p.cname for p in self.provided.values())
 
     # -------------------------------------------------------------- specialisations
     def function(self, fn, argtypes) -> tuple:
@@ -212,7 +215,7 @@ class Program:
         if py is None:
             raise UnsupportedError(f"{fn!r} is not a numba-compiled or Python function")
         prov = self.provided.get(py)
-        if prov is not None:
+        if prov is not None and (prov.argtypes is None or prov.argtypes == tuple(argtypes)):
             return prov.cname, prov.ret
         key = (py, tuple(argtypes))
         spec = self._specs.get(key)
@@ -282,7 +285,6 @@ class Program:
         """The C source of the functions `entries` (C names returned by :meth:`function`)
         and everything they call: typedefs, helpers, prototypes, definitions (every function
         ``static``)."""
-        by_name = {s.cname: s for s in self._specs.values()}
         order, seen = [], set()
         provided_used = []
         queue = list(entries)
@@ -294,13 +296,16 @@ class Program:
             prov = next((p for p in self.provided.values() if p.cname == n), None)
             if prov is not None:
                 src = prov.source
+                for t in prov.types + (prov.ret,):
+                    self.use_type(t)
+                self.helpers.update(h for h in HELPERS if h + "(" in src)
                 for ph, (fn, argt) in prov.deps.items():
                     dep, _ = self.function(fn, argt)
                     src = src.replace("{" + ph + "}", dep)
                     queue.append(dep)
                 provided_used.append((n, src))
                 continue
-            spec = by_name[n]
+            spec = next(s for s in self._specs.values() if s.cname == n)
             tr = _Translator(self, spec)
             lines, calls = tr.emit()
             order.append((spec, lines))
