@@ -20,7 +20,6 @@ vr             type      variable
 from __future__ import annotations
 
 import dataclasses
-import math
 
 from ..params import RELATIONS, PARAM_ORDER, ServoParams
 from .translate import literal
@@ -91,7 +90,6 @@ def model_c(header: str, plant, params: ServoParams, options, x0, u0: float, Ts:
             nsub: int, state_names, state_units, mode_names) -> str:
     """``model.c`` of the FMU (module notes)."""
     fields = dataclasses.fields(ServoParams)
-    nx = plant.nx
     bounds = [_bounds(f) for f in fields]
     p0 = params.vector()
     idx = {n: i for i, n in enumerate(PARAM_ORDER)}

@@ -277,9 +277,9 @@ def controller_source(controller, name: str, Ts: float = 1e-3) -> dict:
     h += ["typedef struct {", f"    {name}_params params;", f"    {name}_vars vars;",
           f"    double rec[{max(len(internals), 1)}];    /* internals of the last step */",
           f"}} {name}_state;", "",
-          f"/* Fill s with the exported parameters and the start state for the command u0 [V]. */",
+          "/* Fill s with the exported parameters and the start state for the command u0 [V]. */",
           f"void {name}_init({name}_state *s, double u0);",
-          f"/* One sample: reference r [m], measurements meas -> valve command u [V]. */",
+          "/* One sample: reference r [m], measurements meas -> valve command u [V]. */",
           f"double {name}_step({name}_state *s, double r, const double meas[{N_MEAS}]);", "",
           "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {guard} */", ""]
     pinit, sinit = _initializer(pf, cp), _initializer(sf, cs)
@@ -303,8 +303,8 @@ def controller_source(controller, name: str, Ts: float = 1e-3) -> dict:
           f"double {name}_step({name}_state *s, double r, const double meas[{N_MEAS}])", "{",
           f"    double m[{N_MEAS}];", "    wb_a1 cp, cs, mv, rec;", "    int i;",
           f"    for (i = 0; i < {N_MEAS}; i++) m[i] = meas[i];",
-          f"    cp.d = (double *)&s->params;", f"    cp.n = {cp.size};",
-          f"    cs.d = (double *)&s->vars;", f"    cs.n = {cs.size};",
+          "    cp.d = (double *)&s->params;", f"    cp.n = {cp.size};",
+          "    cs.d = (double *)&s->vars;", f"    cs.n = {cs.size};",
           "    mv.d = m;", f"    mv.n = {N_MEAS};",
           "    rec.d = s->rec;", f"    rec.n = {len(internals)};",
           f"    return {cname}(cp, cs, r, mv, rec);" if ret == F64 else
