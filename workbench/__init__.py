@@ -32,7 +32,7 @@ __all__ = ["ServoParams", "ParameterError", "ERRATA_FIELDS", "ModelOptions", "Si
            "simulate", "SimulationResult", "read_csv", "estimation", "SensorModel",
            "VelocityEstimator", "linear", "linearize", "metrics", "calibration",
            "identification", "ensemble", "Grid", "MonteCarlo", "Cases", "Outputs",
-           "run_ensemble", "__version__"]
+           "run_ensemble", "export", "__version__"]
 
 # Heavy parts (sympy, filterpy/scipy.stats, python-control) load on first use, so that
 # `import workbench` stays quick for simulation work.
@@ -48,6 +48,7 @@ _LAZY = {
     "identification": ("workbench.identification", None),
     "design": ("workbench.design", None),
     "ensemble": ("workbench.ensemble", None),
+    "export": ("workbench.export", None),
     "Grid": ("workbench.ensemble", "Grid"),
     "MonteCarlo": ("workbench.ensemble", "MonteCarlo"),
     "Cases": ("workbench.ensemble", "Cases"),

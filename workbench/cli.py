@@ -14,6 +14,8 @@ Examples::
     workbench sweep spec.toml --out results.csv --engine local --workers 2
     workbench sweep --example > spec.toml
     workbench calibrate data.csv --controller positional --kp 1300 --plot fit.pdf
+    workbench export controller --controller cascade --out rig/
+    workbench export fmu --preset consistent --out servo.fmu
 
 The controllers by name (``--controller``, ``--kp/--ki/--kd``) and from a TOML file
 (``--controller-file``) are those of :mod:`workbench.controllers.registry`; ``calibrate``
@@ -155,6 +157,8 @@ def _build_parser():
     p.add_argument("--out", required=True, help="TOML file to write (- for standard output)")
     _add_calibrate_parser(sub).add_argument("--debug", **debug)
     _add_sweep_parser(sub).add_argument("--debug", **debug)
+    from .export._cli import add_parser as _add_export_parser
+    _add_export_parser(sub, debug)
     return ap
 
 
@@ -694,8 +698,9 @@ def main(argv=None) -> int:
                 args = _build_parser().parse_args(argv)
             except SystemExit as exc:            # --help, --version
                 return exc.code if isinstance(exc.code, int) else 0
+            from .export._cli import run as _export
             msg = {"simulate": _simulate, "params": _params, "calibrate": _calibrate,
-                   "sweep": _sweep}[args.command](args)
+                   "sweep": _sweep, "export": _export}[args.command](args)
             # the summary goes to stderr when the data went to stdout
             to_stdout = getattr(args, "out", None) == STDOUT
             print(msg, file=sys.stderr if to_stdout else sys.stdout)

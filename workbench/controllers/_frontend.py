@@ -26,9 +26,11 @@ from ._linear import LinearPart
 from .base import PA, PB, Y, CompiledController, Layout
 from .compensators import (HOLD_STATES, CentreInverse, FrictionFeedForward, InPositionHold,
                            centre_inverse, clip, friction_ff, hold_update, reference_rate)
-from .observer import OBS_PARAMS, OBS_STATES, VelocityObserver, observe
+from .observer import (OBS_PARAM_UNITS, OBS_PARAMS, OBS_STATE_UNITS, OBS_STATES,
+                       VelocityObserver, observe)
 
-__all__ = ["FrontEnd", "FrontEndController", "front", "output", "FRONT_PARAMS", "FRONT_STATES"]
+__all__ = ["FrontEnd", "FrontEndController", "front", "output", "FRONT_PARAMS", "FRONT_STATES",
+           "FRONT_PARAM_UNITS", "FRONT_STATE_UNITS"]
 
 _SCALARS = ("Ts", "v_ref_max", "area", "centre", "d_f", "d_r", "u_rest", "u_min", "u_max")
 F_TS, F_VMAX, F_AREA, F_CENTRE, F_DF, F_DR, F_UREST, F_UMIN, F_UMAX = range(len(_SCALARS))
@@ -46,6 +48,12 @@ S_N = S_HOLD + len(HOLD_STATES)
 #: The front end's state block.
 FRONT_STATES = Layout((("r_prev", 1), ("r_primed", 1), ("observer", len(OBS_STATES)),
                        ("hold", len(HOLD_STATES))))
+#: Units of the front end's blocks (for the exported C).
+FRONT_PARAM_UNITS = dict(Ts="s", v_ref_max="m/s", area="m^2", centre="flag 0/1", d_f="V",
+                         d_r="V", u_rest="V", u_min="V", u_max="V", observer=OBS_PARAM_UNITS,
+                         friction=FrictionFeedForward.UNITS, hold=InPositionHold.UNITS)
+FRONT_STATE_UNITS = dict(r_prev="m", r_primed="flag 0/1", observer=OBS_STATE_UNITS,
+                         hold=InPositionHold.STATE_UNITS)
 
 
 @jit(inline="always")
@@ -155,7 +163,21 @@ class FrontEndController(CompiledController, LinearPart):
 
     own_params: tuple = ()
     own_states: tuple = ()
+    #: Units of the own parameters and states, and of the block after the front end's.
+    own_param_units: dict = {}
+    own_state_units: dict = {}
+    extra_param_units: dict = {}
     front: FrontEnd
+
+    @property
+    def param_units(self) -> dict:
+        """Units of the blocks of ``cp``: own, the front end's, the extra block's."""
+        return {**self.own_param_units, **FRONT_PARAM_UNITS, **self.extra_param_units}
+
+    @property
+    def state_units(self) -> dict:
+        """Units of the blocks of ``cs``."""
+        return {**self.own_state_units, **FRONT_STATE_UNITS}
 
     def extra_params(self) -> np.ndarray:
         """Parameters after the front end's block (none by default)."""

@@ -32,7 +32,10 @@ costs. It is an object (usually a subclass of :class:`CompiledController`) with
   every entry is one number;
 * ``pack(u0, Ts) -> (cp, cs)``: the arrays for a run starting from the command u0 [V] (the
   operating point's voltage, for a bumpless start) with the sample time Ts [s] (controllers
-  with continuous-time gains discretise them here).
+  with continuous-time gains discretise them here);
+* optionally ``param_units`` and ``state_units``: block name -> unit (a string, or for a block
+  of several entries a tuple of units or of (entry name, unit) pairs), written beside each
+  field of the exported C (:func:`workbench.export.controller_c`).
 
 :func:`check_compiled` validates all of it before a run (a :class:`TypeError` naming what is
 missing or wrong), so a malformed controller never reaches compiled code. The built-in
@@ -192,6 +195,9 @@ class CompiledController:
     internals: tuple = ()
     param_names: tuple = ()
     state_names: tuple = ()
+    #: Units of the blocks of ``cp`` and ``cs`` by name (module notes), for the exported C.
+    param_units: dict = {}
+    state_units: dict = {}
 
     def param_layout(self) -> Layout:
         """The layout of ``cp`` (default: one entry per name in ``param_names``)."""

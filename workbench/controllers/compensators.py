@@ -248,6 +248,10 @@ class FrictionFeedForward:
         scale = number("scale", scale, "-", nonneg=True)
         return cls(scale * p.Fsfmax, scale * p.Fdf, scale * p.beta, p.Dv, e_db)
 
+    #: Units of :meth:`pack`'s entries (for the exported C).
+    UNITS = (("Fsfmax", "N"), ("Fdf", "N"), ("beta", "N s/m"), ("Dv", "m/s"), ("e_db", "m"),
+             ("on", "flag 0/1"))
+
     def pack(self) -> np.ndarray:
         """[Fsfmax, Fdf, beta, Dv, e_db, 1] (the last entry: on)."""
         return np.array(astuple(self) + (1.0,))
@@ -288,6 +292,10 @@ class InPositionHold:
         number("e_out", self.e_out, "m", lo=self.e_in)
         number("v_in", self.v_in, "m/s", positive=True)
         number("f_frac", self.f_frac, "-", positive=True, hi=1.0)
+
+    #: Units of :meth:`pack`'s entries and of the state block (for the exported C).
+    UNITS = (("e_in", "m"), ("e_out", "m"), ("v_in", "m/s"), ("f_limit", "N"))
+    STATE_UNITS = (("holding", "flag 0/1"), ("f_hold", "N"))
 
     def pack(self, Fsfmax: float) -> np.ndarray:
         """[e_in, e_out, v_in, f_frac Fsfmax] for :func:`hold_update`."""

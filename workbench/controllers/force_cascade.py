@@ -109,6 +109,9 @@ class ForceCascade(FrontEndController):
     kernel = staticmethod(force_cascade_step)
     own_params = _OWN
     own_states = _STATES
+    own_param_units = dict(kp="N/m", kd="N s/m", ki="N/(m s)", fmax="N", kf="V/N", kv="V s/m",
+                           kr="-", e_int_db="m", e_izone="m")
+    own_state_units = dict(i="N")
     internals = ("e", "v_hat", "f_star", "fp", "f_ff", "holding", "s")
     #: Units of the recorded internals.
     internals_units = dict(e="m", v_hat="m/s", f_star="N", fp="N", f_ff="N", holding="-",

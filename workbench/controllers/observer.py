@@ -30,13 +30,18 @@ from .._checks import choice, number
 from .._jit import jit
 from ..params import ServoParams
 
-__all__ = ["VelocityObserver", "observe", "kalman_gain", "OBS_PARAMS", "OBS_STATES"]
+__all__ = ["VelocityObserver", "observe", "kalman_gain", "OBS_PARAMS", "OBS_STATES",
+           "OBS_PARAM_UNITS", "OBS_STATE_UNITS"]
 
 #: Layout of the observer's parameter block (a slice of a controller's cp).
 OBS_PARAMS = ("Ts", "l1", "l2", "mass", "Fsfmax", "Fdf", "beta", "Dv", "model")
 #: Layout of its state block (a slice of a controller's cs).
 OBS_STATES = ("y_hat", "v_hat", "fp_prev", "primed")
 _TS, _L1, _L2, _M, _FSF, _FDF, _BETA, _DV, _MODEL = range(len(OBS_PARAMS))
+#: Units of the two blocks (for the exported C).
+OBS_PARAM_UNITS = tuple(zip(OBS_PARAMS, ("s", "-", "1/s", "kg", "N", "N", "N s/m", "m/s",
+                                         "flag 0/1: force model")))
+OBS_STATE_UNITS = tuple(zip(OBS_STATES, ("m", "m/s", "N", "flag 0/1")))
 _YH, _VH, _FP, _PRIMED = range(len(OBS_STATES))
 
 

@@ -58,6 +58,8 @@ class OpenLoop(CompiledController):
 
     internals = ()
     state_names = ("k",)
+    param_units = dict(ratio="-: Ts (run) / Ts (schedule)", u="V")
+    state_units = dict(k="samples")
 
     def __init__(self, command, Ts: float | None = None):
         self.Ts = None if Ts is None else number("Ts", Ts, "s", positive=True)

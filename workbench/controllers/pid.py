@@ -94,6 +94,8 @@ class IncrementalPID(CompiledController):
     state_names = ("u_prev", "e1", "e2")
     #: Units of the recorded internals.
     internals_units = dict(e="m", du="V")
+    param_units = dict(kp="V/m", ki="V/m", kd="V/m", u_min="V", u_max="V")
+    state_units = dict(u_prev="V", e1="m", e2="m")
 
     def __init__(self, kp: float, ki: float, kd: float, u_min: float = U_MIN,
                  u_max: float = U_MAX):

@@ -146,6 +146,11 @@ class PositionalPID(CompiledController, LinearPart):
     internals = ("e", "i", "vf", "s")
     #: Units of the recorded internals.
     internals_units = dict(e="m", i="V", vf="m/s", s="V")
+    param_units = dict(kp="V/m", ki="V/(m s)", kd="V s/m", tf="s", b="-", kt="1/s",
+                       aw="code: 0 none, 1 backcalc, 2 clamp", u_min="V", u_max="V",
+                       e_int_db="m", Ts="s", centre="flag 0/1", d_f="V", d_r="V", kfv="V/N",
+                       friction=FrictionFeedForward.UNITS)
+    state_units = dict(i="V", vf="m/s", y_prev="m", primed="flag 0/1")
     state_names = _STATES
 
     def __init__(self, kp: float, ki: float, kd: float, tf: float, b: float = 1.0, *,

@@ -240,6 +240,17 @@ class RBFTunedPID(CompiledController):
     #: Units of the recorded internals.
     internals_units = dict(e="m", du="V", kp="V/m", ki="V/m", kd="V/m", ym="m", jacobian="m/V",
                            xc1="m", xc2="m", xc3="m")
+    #: Units of cp and cs (eta_K: V/m per (m^2 m/V), as the gain update Kp += eta_p e J xc1).
+    param_units = dict(m="neurons", eta="-", alpha="-", alpha2="-", eta_p="V^2/m^4",
+                       eta_i="V^2/m^4", eta_d="V^2/m^4", u_min="V", u_max="V",
+                       lag="flag 0/1", sequential="flag 0/1", jacobian_new="flag 0/1",
+                       first_input_u="flag 0/1")
+    state_units = dict(u1="V", e1="m", e2="m", y1="m", kp="V/m", ki="V/m", kd="V/m",
+                       xc="m", primed="flag 0/1",
+                       x=(("du(k-1) or u(k-1)", "V"), ("y(k-1)", "m"), ("y(k-2)", "m")),
+                       w="m (weights at k-1, k-2, k-3)",
+                       b="V or m, the inputs' (widths at k-1, k-2, k-3)",
+                       c="V, m, m per neuron (centres at k-1, k-2, k-3)", h="-")
 
     def __init__(self, kp: float, ki: float, kd: float, eta_p: float, eta_i: float,
                  eta_d: float, *, n_neurons: int = 6, lr: float = 0.1, momentum: float = 0.06,

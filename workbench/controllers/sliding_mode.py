@@ -35,6 +35,7 @@ import numpy as np
 from .. import _generated as g
 from .._checks import integer, number
 from .._jit import jit
+from ..params import PARAM_ORDER, ServoParams
 from ..model.valve import U_CENTRE
 from .base import Y
 from ._frontend import F_DF, F_DR, F_N, FrontEnd, FrontEndController, S_HOLD, front, output
@@ -146,6 +147,11 @@ class SlidingMode(FrontEndController):
     kernel = staticmethod(sliding_mode_step)
     own_params = _OWN
     own_states = _STATES
+    own_param_units = dict(lam="1/s", k="N", phi="m/s", fmax="N", lam_f="1/s", mass="kg",
+                           n_bisect="steps")
+    #: The model's parameter vector (ServoParams.vector()), field by field.
+    extra_param_units = dict(model=tuple((f, ServoParams.describe(f)["unit"])
+                                         for f in PARAM_ORDER))
     internals = ("e", "v_hat", "sigma", "f_star", "fp", "holding", "s")
     #: Units of the recorded internals.
     internals_units = dict(e="m", v_hat="m/s", sigma="m/s", f_star="N", fp="N", holding="-",

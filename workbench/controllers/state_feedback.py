@@ -104,6 +104,8 @@ class StateFeedback(FrontEndController):
     kernel = staticmethod(state_feedback_step)
     own_params = _OWN
     own_states = _STATES
+    own_param_units = dict(k_y="V/m", k_v="V s/m", k_f="V/N", k_i="V/(m s)", e_int_db="m")
+    own_state_units = dict(x_i="m s")
     internals = ("e", "v_hat", "fp", "f_ff", "x_i", "holding", "s")
     #: Units of the recorded internals.
     internals_units = dict(e="m", v_hat="m/s", fp="N", f_ff="N", x_i="m s", holding="-",

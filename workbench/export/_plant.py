@@ -43,11 +43,12 @@ def sample(x, u, p, Ts, nsub):
     return x, mode, nev, ok
 
 
-def plant_program(module, prefix: str = "wbm_") -> SimpleNamespace:
+def plant_program(module, prefix: str = "wbm_", fmu: bool = True) -> SimpleNamespace:
     """The translated plant of the generated model `module`: a namespace with the C ``source``
     (typedefs, helpers, functions, all ``static``), the C names ``sample``, ``classify`` and
     ``valve_flow`` (``valve_flow(q1, q2, q3, q4, a)``, Eq. 4's flow for the parameter check),
-    the C types ``state`` (the state tuple) and ``sample_ret``/``classify_ret``, and ``nx``."""
+    the C types ``state`` (the state tuple) and ``sample_ret``/``classify_ret``, and ``nx``.
+    Without `fmu` the source holds ``sample`` and what it calls only."""
     from ..model.compiled import kernels, model_tag
     from ..simulate import loop
     from ._cmodel import model_functions
@@ -64,7 +65,7 @@ def plant_program(module, prefix: str = "wbm_") -> SimpleNamespace:
     n_class, r_class = prog.function(kern.classify, (X, A))
     n_q, _ = prog.function(valve_flow, (F64,) * 5)
     prog.use_type(X)
-    src = prog.source([n_sample, n_class, n_q])
+    src = prog.source([n_sample, n_class, n_q] if fmu else [n_sample])
     return SimpleNamespace(source=src, sample=n_sample, classify=n_class, valve_flow=n_q,
                            state=ctype(X), sample_ret=ctype(r_sample),
                            classify_ret=ctype(r_class), nx=module.NX,

@@ -176,7 +176,7 @@ class _Translator(_Expressions):
         if isinstance(s, ast.While):
             if s.orelse:
                 self._fail(s, "while ... else")
-            c = self._truth(self._expr(s.test), s.test)
+            c = _bare(self._truth(self._expr(s.test), s.test))
             return [f"{ind}while ({c}) {{"] + self._block(s.body, depth + 1) + [f"{ind}}}"]
         if isinstance(s, ast.Break):
             return [f"{ind}break;"]
@@ -203,7 +203,7 @@ class _Translator(_Expressions):
                 self.changed = True
         if not self.emitting:
             return []
-        return [f"{ind}return {self._convert(v, self.ret, s)};"]
+        return [f"{ind}return {_bare(self._convert(v, self.ret, s))};"]
 
     def _assign(self, tgt, value, s, ind) -> list:
         if isinstance(tgt, ast.Name):
@@ -214,7 +214,8 @@ class _Translator(_Expressions):
             if not self.emitting:
                 return []
             self.written.add(tgt.id)
-            return [f"{ind}{self._cname(tgt.id)} = {self._convert(v, self.vars[tgt.id], s)};"]
+            return [f"{ind}{self._cname(tgt.id)} = "
+                    f"{_bare(self._convert(v, self.vars[tgt.id], s))};"]
         if isinstance(tgt, ast.Subscript):
             v = self._expr(value)
             lhs = self._store_target(tgt, s)
@@ -222,7 +223,7 @@ class _Translator(_Expressions):
                 return []
             if v.type is not None and not isinstance(v.type, Scalar):
                 self._fail(s, "storing a non-number into an array element")
-            return [f"{ind}{lhs} = {self._convert(v, F64, s)};"]
+            return [f"{ind}{lhs} = {_bare(self._convert(v, F64, s))};"]
         if isinstance(tgt, (ast.Tuple, ast.List)):
             return self._unpack(tgt, value, s, ind)
         self._fail(s, f"assignment to {type(tgt).__name__}")
@@ -329,14 +330,14 @@ class _Translator(_Expressions):
         test = self._expr(s.test)
         if test.is_const:                         # branch pruning on a constant
             return self._block(s.body if test.const else s.orelse, depth)
-        out = [f"{ind}if ({self._truth(test, s.test)}) {{"] + self._block(s.body, depth + 1)
+        out = [f"{ind}if ({_bare(self._truth(test, s.test))}) {{"] + self._block(s.body, depth + 1)
         orelse = s.orelse
         while len(orelse) == 1 and isinstance(orelse[0], ast.If):
             t2 = self._expr(orelse[0].test)
             if t2.is_const:
                 orelse = orelse[0].body if t2.const else orelse[0].orelse
                 break
-            out += [f"{ind}}} else if ({self._truth(t2, orelse[0].test)}) {{"]
+            out += [f"{ind}}} else if ({_bare(self._truth(t2, orelse[0].test))}) {{"]
             out += self._block(orelse[0].body, depth + 1)
             orelse = orelse[0].orelse
         if orelse:
@@ -395,3 +396,16 @@ def _signature(spec) -> str:
     names = getattr(spec, "cparams", None) or [_c_ident(a.arg) for a in args]
     parts = [f"{ctype(t)} {n}" for t, n in zip(spec.argtypes, names)]
     return f"{ret} {spec.cname}({', '.join(parts) or 'void'})"
+
+
+def _bare(code: str) -> str:
+    """`code` without one pair of parentheses around all of it (``if ((a < b))`` reads badly)."""
+    if not (code.startswith("(") and code.endswith(")")):
+        return code
+    depth = 0
+    for i, ch in enumerate(code):
+        depth += ch == "("
+        depth -= ch == ")"
+        if depth == 0 and i < len(code) - 1:
+            return code
+    return code[1:-1]

@@ -44,6 +44,11 @@ from ..params import ServoParams
 from ._types import BOOL, F64, I64, Arr
 from .translate import C_RESERVED, Program
 
+#: C keywords (a struct field may take any other name, also a math.h function's).
+_C_KEYWORDS = frozenset("""auto break case char const continue default do double else enum
+extern float for goto if inline int long register restrict return short signed sizeof static
+struct switch typedef union unsigned void volatile while _Bool _Complex _Imaginary""".split())
+
 __all__ = ["controller_source", "controller_c", "check_name", "u0_slots", "PROBE_U0"]
 
 #: The start commands [V] at which ``pack`` is probed for its use of u0.
@@ -92,8 +97,8 @@ def _fields(layout, units: dict, values) -> list:
     out, used, off = [], set(), 0
     for bname, size in layout.blocks:
         c = re.sub(r"[^0-9A-Za-z_]", "_", bname) or "block"
-        if c[0].isdigit() or c in C_RESERVED:
-            c = "f_" + c
+        if c[0].isdigit() or c in _C_KEYWORDS:
+            c = c + "_"
         while c in used:
             c += "_"
         used.add(c)
@@ -140,13 +145,20 @@ def _comment_lines(decl, text, width=96) -> list:
 
 
 def _initializer(fields, values) -> str:
+    """The struct's initializer, one field per line (long blocks wrapped)."""
     if not fields:
         return "{0.0}"
     items = []
-    for _, size, off, _, _ in fields:
+    for c, size, off, _, _ in fields:
         vals = [_num(v) for v in values[off:off + size]]
-        items.append(vals[0] if size == 1 else "{" + ", ".join(vals) + "}")
-    return "{" + ", ".join(items) + "}"
+        if size == 1:
+            items.append(f"        {vals[0]},   /* {c} */")
+        else:
+            body = textwrap.wrap(", ".join(vals), 84)
+            items.append(f"        /* {c} */ {{" + ("\n            ".join(body)) + "},")
+    items[-1] = items[-1].replace(",   /*", "    /*", 1) if items[-1].endswith("*/") else \
+        items[-1].rstrip(",")
+    return "{\n" + "\n".join(items) + "\n    }"
 
 
 def _assign_u0(var, fields, slots) -> list:
