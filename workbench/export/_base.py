@@ -28,8 +28,8 @@ MATH_FUNCS = {math.sqrt: "sqrt", math.exp: "exp", math.log: "log", math.log10: "
               math.atan: "atan", math.atan2: "atan2", math.sinh: "sinh", math.cosh: "cosh",
               math.tanh: "tanh", math.asinh: "asinh", math.acosh: "acosh",
               math.atanh: "atanh", math.hypot: "hypot", math.fabs: "fabs",
-              math.copysign: "copysign", math.pow: "pow", math.fmod: "fmod"}
-_MATH_NARGS = {"atan2": 2, "hypot": 2, "copysign": 2, "pow": 2, "fmod": 2}
+              math.copysign: "copysign", math.pow: "pow"}
+_MATH_NARGS = {"atan2": 2, "hypot": 2, "copysign": 2, "pow": 2}
 #: math functions returning an int (Python 3 semantics, as numba).
 _MATH_TO_INT = {math.floor: "floor", math.ceil: "ceil", math.trunc: "trunc"}
 _MATH_PRED = {math.isfinite: "isfinite", math.isnan: "isnan", math.isinf: "isinf"}

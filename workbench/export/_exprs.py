@@ -192,10 +192,30 @@ class _Expressions:
                 if b.is_const and b.const < 0:
                     self._fail(node, "an integer to a negative integer power")
                 return self._helper("wb_ipow", [a.code, b.code], I64)
-            return Val(f"pow({a.code}, {b.code})", F64)
+            return self._fpow(a, b)
         if not ints:
             self._fail(node, f"the bitwise operator {op} on floats")
         return Val(f"({a.code} {op} {b.code})", I64)
+
+    def _fpow(self, a: Val, b: Val) -> Val:
+        """A float power. With a constant exponent LLVM (numba's compiler) rewrites 0, 1, -1, 2
+        and 0.5 without calling pow (libm's pow differs from x*x, 1/x and sqrt in the last bit
+        now and then): the same forms here."""
+        x = self._convert(a, F64, None)
+        if b.is_const:
+            e = float(b.const)
+            if e == 0.0:
+                return Val("1.0", F64)
+            if e == 1.0:
+                return Val(x, F64)
+            if e == 2.0:
+                return Val(f"({x} * {x})", F64) if a.lvalue or a.is_const else \
+                    self._helper("wb_square", [x], F64)
+            if e == -1.0:
+                return Val(f"(1.0 / {x})", F64)
+            if e == 0.5:
+                return self._helper("wb_pow_half", [x], F64)
+        return Val(f"pow({x}, {self._convert(b, F64, None)})", F64)
 
     def _helper(self, name, args, t) -> Val:
         if self.emitting:
@@ -394,6 +414,8 @@ class _Expressions:
             self._scalars(args, e, name)
             if cfun == "wb_npsign":
                 return self._helper(cfun, [self._convert(args[0], F64, e)], F64)
+            if cfun == "pow":
+                return self._fpow(args[0], args[1])
             return Val(f"{cfun}({', '.join(self._convert(a, F64, e) for a in args)})", F64)
         if obj in _MATH_TO_INT:
             self._one(args, e, name)

@@ -179,6 +179,10 @@ HELPERS = {
                        "    if (d != 0.0) {\n        f = floor(d);\n"
                        "        if (d - f > 0.5) f += 1.0;\n    } else {\n"
                        "        d *= d;\n        f = d * a / b;\n    }\n    return f;\n}", ()),
+    "wb_square": ("static double wb_square(double x) { return x * x; }", ()),
+    "wb_pow_half": ("static double wb_pow_half(double x)\n{\n"
+                    "    /* LLVM's pow(x, 0.5): sqrt, with pow's values at -inf and -0 */\n"
+                    "    return x == -INFINITY ? INFINITY : fabs(sqrt(x));\n}", ()),
     "wb_wrap": ("static long long wb_wrap(long long i, long long n) "
                 "{ return i < 0 ? i + n : i; }", ()),
     "wb_slice": ("static wb_a1 wb_slice(wb_a1 a, long long lo, long long hi)\n{\n"
