@@ -25,6 +25,12 @@ time and the ratio to the base model (target: all on <= 3x), and the first call 
 process with the numba cache warm (import, the variant's compiled model loaded from the cache,
 the 40 s run; target < 2 s).
 
+Export (:mod:`analysis._bench_export`): every built-in controller exported as C against its
+compiled kernel (the commands over a recorded run, the closed loop, the C step's time per call;
+target <= 1 us for the PIDs and the state feedback), the FMU against ``wb.simulate`` through
+FMPy, its 1 ms step from C against the compiled loop per sample (target <= 2x), and the
+plant's plain C loop per RK4 substep.
+
 Run alone with ``python -m analysis bench`` (or ``python analysis/bench.py --repeat 5``).
 """
 from __future__ import annotations
@@ -503,14 +509,17 @@ def _fig_scaling(fs, sc):
 
 def build(fs) -> None:
     """The figure-set entry: measure, print, and write figures/bench/bench.json."""
+    from ._bench_export import measure_export
     if fs.quick:          # checks the build, not the speed: a fraction of the runs
         res = measure(repeat_fast=1, t_end=2.0)
         res["models"] = model_variants(repeat=1, t_end=2.0, first_repeat=1, first_all=False)
         res["scaling"] = scaling(sizes=(4,))     # every engine, few runs
+        res["export"] = measure_export(t_end=2.0, repeat=1)
     else:
         res = measure()
         res["models"] = model_variants()
         res["scaling"] = scaling()
+        res["export"] = measure_export()
     write(fs, res)
 
 
@@ -568,6 +577,21 @@ def write(fs, res) -> None:
                            "LuGre), the run compiled and warm; the first call starts a new "
                            "interpreter, imports workbench, loads the variant's compiled model "
                            "from the numba cache and runs the 40 s pulse.")
+    ex = res.get("export")        # (a stored bench.json from before the section has none)
+    if ex is not None:
+        from ._bench_export import export_report, fig_export
+        fig_export(fs, ex)
+        if "skipped" not in ex:
+            fs.numbers["export_fmu_ratio"] = round(ex["fmu"]["ratio_fmu_over_loop"], 2)
+            fs.numbers["export_step_ns"] = {k: round(r["step_ns"]) for k, r in
+                                            ex["controllers"].items()}
+        fs.sections.append("## Export: controllers as C, the model as an FMU "
+                           "(`workbench.export`)\n\n" + export_report(ex) + "\n\nThe C is "
+                           "compiled with `cc -std=c99 -O2 -ffp-contract=off` and loaded with "
+                           "ctypes; its step time is the loop in C over the run's "
+                           "measurements. The FMU's step is set-input, `fmi2DoStep`, "
+                           "get-outputs called from C; the compiled loop's time per sample is "
+                           "`wb.simulate` with the same commands.")
     _fig_scaling(fs, sc)
     fs.numbers["scaling_speedup_1000"] = {r["engine"]: round(r["speedup"], 2)
                                           for r in sc["rows"] if r["n"] == max(SIZES)}
@@ -621,8 +645,11 @@ if __name__ == "__main__":  # pragma: no cover
         print(scaling_report(sc))
         print(json.dumps(sc, indent=1))
         sys.exit(0)
+    from analysis._bench_export import export_report, measure_export
     out = measure(a.repeat, a.repeat_slow)
     out["models"] = model_variants(a.repeat)
+    out["export"] = measure_export(repeat=a.repeat)
     print(report(out))
     print(model_report(out["models"]))
+    print(export_report(out["export"]))
     print(json.dumps(out, indent=1))
