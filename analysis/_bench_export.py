@@ -99,7 +99,8 @@ def _controllers(t_end, repeat, folder) -> dict:
         rows[name] = dict(type=type(ctrl).__name__,
                           du_max=float(np.max(np.abs(u - res.internals["u_raw"]))),
                           dy_closed_max=float(np.max(np.abs(closed.y - res.y))),
-                          step_ns=c.time_per_step(res.r, meas, res.meta["u0"], repeat) * 1e9)
+                          step_ns=c.time_per_step(res.r, meas, res.meta["u0"],
+                                                  max(repeat, 7)) * 1e9)
     return rows
 
 
@@ -215,7 +216,8 @@ def export_report(ex) -> str:
     """The section's text: the table of every controller, the FMU's lines."""
     if "skipped" in ex:
         return f"export: skipped ({ex['skipped']})"
-    lines = [f"export to C and FMU: {ex['run']}, medians of {ex['repeats']}",
+    lines = [f"export to C and FMU: {ex['run']}, medians of {ex['repeats']} (C steps: of 7 or "
+             "more)", "",
              "| controller | type | max \\|u_C - u_wb\\| [V] | closed loop max \\|y_C - y_wb\\| "
              "[m] | C step [ns] |", "|---|---|---|---|---|"]
     for name, r in ex["controllers"].items():
@@ -256,7 +258,8 @@ def fig_export(fs, ex) -> None:
     ax.set_xlabel("exported C step, median time per call [ns] (log scale)")
     ax.legend(loc="lower right")
     f = ex["fmu"]
-    ax.set_title(f"{ex['run']}; FMU step {f['fmu_step_us']:.2f} us = "
-                 f"{f['ratio_fmu_over_loop']:.2f}x the compiled loop", fontsize="medium")
+    ax.set_title(f"{ex['run']}\nFMU step {f['fmu_step_us']:.2f} us = "
+                 f"{f['ratio_fmu_over_loop']:.2f}x the compiled loop per sample",
+                 fontsize="medium")
     fs.save(fig, "export", "Time per call of every built-in controller exported as C, and the "
                            "FMU's step against the compiled loop")
