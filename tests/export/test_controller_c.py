@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import workbench as wb
+from analysis._user_controller import PressurePD
 from workbench.controllers import registry
-from workbench.controllers.base import Y, PA, PB
 from workbench.export import controller_c, controller_source
 
 from .conftest import BUILTIN, cname, requires_cc
@@ -101,36 +101,13 @@ def test_init_writes_the_start_command_where_pack_puts_it(compiled_controllers):
 
 
 # ------------------------------------------------------------------ a user's controller
-@numba.njit
-def pressure_pd(cp, cs, r, meas, rec):
-    e = r - meas[Y]
-    dp = meas[PA] - meas[PB]            # [Pa]: the force the slider feels / A
-    u = cs[0] + cp[0] * e - cp[1] * dp  # P on position, damping from the pressures
-    rec[0] = e
-    return u
-
-
-class PressurePD(wb.CompiledController):
-    """The README's own controller."""
-    kernel = staticmethod(pressure_pd)
-    param_names = ("kp", "kdp")
-    state_names = ("u0",)
-    internals = ("e",)
-    param_units = dict(kp="V/m", kdp="V/Pa")
-
-    def __init__(self, kp, kdp):
-        self.kp, self.kdp = kp, kdp
-
-    def pack(self, u0, Ts):
-        return np.array([self.kp, self.kdp]), np.array([u0])
-
-
 @requires_cc
 def test_a_users_controller_exports_and_runs_the_same_closed_loop(tmp_path):
-    ctrl = PressurePD(300.0, 1e-6)
+    """The README's pressure PD, defined outside the library without units."""
+    ctrl = PressurePD()
     c = wb.export.compile_controller(ctrl, "pressure_pd", directory=tmp_path)
     header = (tmp_path / "pressure_pd.h").read_text()
-    assert "double kdp;" in header and "[V/Pa]" in header
+    assert "double kf;" in header and "[unit not declared] = 0.05" in header
     a = wb.simulate(wb.Plant(), ctrl, wb.reference.step(0.02), 2.0)
     b = wb.simulate(wb.Plant(), c, wb.reference.step(0.02), 2.0)
     np.testing.assert_array_equal(a.y, b.y)          # the same commands, the same plant
@@ -146,7 +123,8 @@ def test_controller_c_writes_the_two_files_atomically(tmp_path):
 # ------------------------------------------------------------------ bad input
 class _BadPack(PressurePD):
     def pack(self, u0, Ts):
-        return np.array([self.kp, self.kdp]), np.array([2.0 * u0])
+        cp, cs = super().pack(u0, Ts)
+        return cp, 2.0 * cs
 
 
 @numba.njit
@@ -189,13 +167,13 @@ def test_a_python_controller_is_refused():
 def test_a_pack_that_uses_u0_otherwise_is_refused():
     with pytest.raises(ValueError, match=r"state entries \[0\] depend on u0 other than by "
                                          "copying it"):
-        controller_source(_BadPack(1.0, 0.0), "bad")
+        controller_source(_BadPack(), "bad")
 
 
 @pytest.mark.bad_input
 def test_a_kernel_that_returns_no_number_is_refused():
     with pytest.raises(TypeError, match="must return the command u"):
-        controller_source(_TupleOut(1.0, 0.0), "bad")
+        controller_source(_TupleOut(), "bad")
 
 
 @pytest.mark.bad_input

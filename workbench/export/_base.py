@@ -30,8 +30,9 @@ MATH_FUNCS = {math.sqrt: "sqrt", math.exp: "exp", math.log: "log", math.log10: "
               math.atanh: "atanh", math.hypot: "hypot", math.fabs: "fabs",
               math.copysign: "copysign", math.pow: "pow"}
 _MATH_NARGS = {"atan2": 2, "hypot": 2, "copysign": 2, "pow": 2}
-#: math functions returning an int (Python 3 semantics, as numba).
-_MATH_TO_INT = {math.floor: "floor", math.ceil: "ceil", math.trunc: "trunc"}
+#: functions of a float returning an int (Python 3 semantics, as numba): the C function whose
+#: result is converted (``round`` rounds half to even, as rint in the default rounding mode).
+_MATH_TO_INT = {math.floor: "floor", math.ceil: "ceil", math.trunc: "trunc", round: "rint"}
 _MATH_PRED = {math.isfinite: "isfinite", math.isnan: "isnan", math.isinf: "isinf"}
 #: numpy scalar functions: object -> C function (float in, float out).
 NUMPY_FUNCS = {np.sqrt: "sqrt", np.exp: "exp", np.log: "log", np.sin: "sin", np.cos: "cos",

@@ -455,11 +455,6 @@ class _Expressions:
         if obj is bool:
             self._one(args, e, name)
             return Val(f"({args[0].code} != 0)", BOOL)
-        if obj is round:
-            self._one(args, e, name)
-            if args[0].type != F64:
-                return args[0]
-            return Val(f"(long long)rint({args[0].code})", I64)
         if obj is len:
             self._one(args, e, name, scalar=False)
             a = args[0]

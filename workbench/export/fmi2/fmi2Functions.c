@@ -202,28 +202,31 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     return fmi2OK;
 }
 
+/* this FMU has Real and Integer variables only */
+static fmi2Status no_variables(fmi2Component c, int allowed, const char *fn, size_t nvr,
+                               const char *type)
+{
+    ModelInstance *m = instance(c, allowed, fn);
+    if (m == NULL) return fmi2Error;
+    if (nvr == 0) return fmi2OK;
+    model_log(m, Error, "logStatusError", "this FMU has no %s variables", type);
+    return fmi2Error;
+}
+
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Boolean value[])
 {
-    ModelInstance *m = instance(c, GETTABLE, "fmi2GetBoolean");
     UNUSED(vr);
     UNUSED(value);
-    if (m == NULL) return fmi2Error;
-    if (nvr == 0) return fmi2OK;
-    model_log(m, Error, "logStatusError", "this FMU has no Boolean variables");
-    return fmi2Error;
+    return no_variables(c, GETTABLE, "fmi2GetBoolean", nvr, "Boolean");
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          fmi2String value[])
 {
-    ModelInstance *m = instance(c, GETTABLE, "fmi2GetString");
     UNUSED(vr);
     UNUSED(value);
-    if (m == NULL) return fmi2Error;
-    if (nvr == 0) return fmi2OK;
-    model_log(m, Error, "logStatusError", "this FMU has no String variables");
-    return fmi2Error;
+    return no_variables(c, GETTABLE, "fmi2GetString", nvr, "String");
 }
 
 #define SETTABLE (Instantiated | InitializationMode | StepComplete)
@@ -257,25 +260,17 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Boolean value[])
 {
-    ModelInstance *m = instance(c, SETTABLE, "fmi2SetBoolean");
     UNUSED(vr);
     UNUSED(value);
-    if (m == NULL) return fmi2Error;
-    if (nvr == 0) return fmi2OK;
-    model_log(m, Error, "logStatusError", "this FMU has no Boolean variables");
-    return fmi2Error;
+    return no_variables(c, SETTABLE, "fmi2SetBoolean", nvr, "Boolean");
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          const fmi2String value[])
 {
-    ModelInstance *m = instance(c, SETTABLE, "fmi2SetString");
     UNUSED(vr);
     UNUSED(value);
-    if (m == NULL) return fmi2Error;
-    if (nvr == 0) return fmi2OK;
-    model_log(m, Error, "logStatusError", "this FMU has no String variables");
-    return fmi2Error;
+    return no_variables(c, SETTABLE, "fmi2SetString", nvr, "String");
 }
 
 /* ---- FMU state: a copy of the instance's data, its time and state ---- */
@@ -451,6 +446,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
     return fmi2OK;
 }
 
+/* no status of these kinds: fmi2Discard (FMI 2.0, section 4.2.3) */
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
 {
     UNUSED(c);
