@@ -100,6 +100,18 @@ def test_init_writes_the_start_command_where_pack_puts_it(compiled_controllers):
         np.testing.assert_array_equal(u_c, u_py)
 
 
+@requires_cc
+def test_an_open_loop_schedule_exports_and_plays_the_same_commands(tmp_path):
+    """OpenLoop, the compiled schedule of voltages, played at another sample time."""
+    rng = np.random.default_rng(7)
+    ctrl = wb.OpenLoop(rng.uniform(4.0, 6.0, 300), Ts=2e-3)
+    c = wb.export.compile_controller(ctrl, "schedule", directory=tmp_path)
+    a = wb.simulate(wb.Plant(), ctrl, 0.0, 0.7)
+    b = wb.simulate(wb.Plant(), c, 0.0, 0.7)
+    np.testing.assert_array_equal(a.u, b.u)
+    np.testing.assert_array_equal(a.y, b.y)
+
+
 # ------------------------------------------------------------------ a user's controller
 @requires_cc
 def test_a_users_controller_exports_and_runs_the_same_closed_loop(tmp_path):

@@ -33,6 +33,7 @@ import json
 import re
 import textwrap
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -49,7 +50,8 @@ _C_KEYWORDS = frozenset("""auto break case char const continue default do double
 extern float for goto if inline int long register restrict return short signed sizeof static
 struct switch typedef union unsigned void volatile while _Bool _Complex _Imaginary""".split())
 
-__all__ = ["controller_source", "controller_c", "check_name", "u0_slots", "PROBE_U0"]
+__all__ = ["controller_source", "controller_c", "check_name", "u0_slots", "params_text",
+           "PROBE_U0"]
 
 #: The start commands [V] at which ``pack`` is probed for its use of u0.
 PROBE_U0 = (U_CENTRE, 5.4375, 4.3125)
@@ -178,6 +180,11 @@ def _design_params(controller) -> str:
         params = getattr(front, "params", None)
     if not isinstance(params, ServoParams):
         return "none (the controller carries no model parameters)"
+    return params_text(params)
+
+
+def params_text(params: ServoParams) -> str:
+    """A parameter set as the shortest expression that builds it from a preset."""
     for preset in ("consistent", "paper"):
         base = ServoParams.preset(preset)
         diff = params.differences(base)
@@ -237,23 +244,31 @@ def controller_source(controller, name: str, Ts: float = 1e-3) -> dict:
                         f"workbench.controllers.base); {type(controller).__name__} has none")
     kernel = controller.kernel
     cp, cs, cp_u0, cs_u0 = u0_slots(controller, Ts)
-    internals = tuple(controller.internals)
     prog = Program(f"{name}__")
     cname, ret = prog.function(kernel, (A1, A1, F64, A1, A1))
     if ret not in (F64, I64, BOOL):
         raise TypeError(f"{kernel.py_func.__qualname__} must return the command u [V] (a "
                         f"number), returns {ret!r}")
-    pf = _fields(controller.param_layout(), getattr(controller, "param_units", {}), cp)
-    sf = _fields(controller.state_layout(), getattr(controller, "state_units", {}), cs)
-    up = name.upper()
-    iu = getattr(controller, "internals_units", {})
-    py = kernel.py_func
+    ex = SimpleNamespace(
+        name=name, up=name.upper(), Ts=Ts, cp=cp, cs=cs, cp_u0=cp_u0, cs_u0=cs_u0,
+        internals=tuple(controller.internals), py=kernel.py_func, cls=type(controller).__name__,
+        pf=_fields(controller.param_layout(), getattr(controller, "param_units", {}), cp),
+        sf=_fields(controller.state_layout(), getattr(controller, "state_units", {}), cs),
+        iu=getattr(controller, "internals_units", {}))
+    banner = _banner_of(controller, ex)
+    return {f"{name}.h": _header(ex, banner),
+            f"{name}.c": _source(ex, banner, prog.source([cname]), cname, ret)}
+
+
+def _banner_of(controller, ex) -> str:
+    """The comment that opens both files: what, from where, how to use, the settings."""
+    name, py = ex.name, ex.py
     settings = json.dumps(controller.settings, sort_keys=True, default=float)
-    head = [f"{name}: {type(controller).__name__}, exported as C99 by workbench {__version__} "
+    head = [f"{name}: {ex.cls}, exported as C99 by workbench {__version__} "
             f"(workbench.export.controller_c)",
             f"from its compiled kernel {py.__module__}.{py.__qualname__} and the helpers it "
             "calls. Generated: do not edit, export it again.", "",
-            f"Use: {name}_state s; {name}_init(&s, u0); then every Ts = {_num(Ts)} s",
+            f"Use: {name}_state s; {name}_init(&s, u0); then every Ts = {_num(ex.Ts)} s",
             f"     u = {name}_step(&s, r, meas);",
             "r: reference position [m]; meas = {" + ", ".join(
                 f"{n} [{u}]" for n, u in zip(MEAS_NAMES, MEAS_UNITS)) + "} (absolute "
@@ -263,65 +278,75 @@ def controller_source(controller, name: str, Ts: float = 1e-3) -> dict:
             "Dependency-free C99 (math.h; link with -lm), no allocation, no globals, one state "
             "per loop.", "",
             f"Designed on: {_design_params(controller)}", "Settings:"]
-    banner_lines = []
+    lines = []
     for ln in head:
-        banner_lines += textwrap.wrap(ln, 92, subsequent_indent="  ") if ln else [""]
-    banner_lines += textwrap.wrap(settings, 92, break_on_hyphens=False)
-    banner = _banner(banner_lines)
+        lines += textwrap.wrap(ln, 92, subsequent_indent="  ") if ln else [""]
+    lines += textwrap.wrap(settings, 92, break_on_hyphens=False)
+    return _banner(lines)
+
+
+def _header(ex, banner) -> str:
+    """``<name>.h``: sizes, index macros of the internals, the structs, the two functions."""
+    name, up, n_rec = ex.name, ex.up, len(ex.internals)
     guard = f"{up}_H"
     h = [banner, f"#ifndef {guard}", f"#define {guard}", "", "#ifdef __cplusplus",
          'extern "C" {', "#endif", "",
-         f"#define {up}_NP {cp.size}        /* parameters */",
-         f"#define {up}_NS {cs.size}        /* state entries */",
-         f"#define {up}_NREC {len(internals)}      /* recorded internals (s->rec) */",
+         f"#define {up}_NP {ex.cp.size}        /* parameters */",
+         f"#define {up}_NS {ex.cs.size}        /* state entries */",
+         f"#define {up}_NREC {n_rec}      /* recorded internals (s->rec) */",
          f"#define {up}_NMEAS {N_MEAS}     /* measurement vector */",
-         f"#define {up}_TS {_num(Ts)}   /* sample time [s] the parameters are for */", ""]
-    for i, n in enumerate(internals):
+         f"#define {up}_TS {_num(ex.Ts)}   /* sample time [s] the parameters are for */", ""]
+    for i, n in enumerate(ex.internals):
         macro = f"#define {up}_REC_{re.sub(r'[^0-9A-Za-z_]', '_', n).upper()} {i}"
-        h.append(f"{macro:<40} /* {n} [{iu.get(n, 'unit not declared')}] */")
-    if internals:
+        h.append(f"{macro:<40} /* {n} [{ex.iu.get(n, 'unit not declared')}] */")
+    if ex.internals:
         h.append("")
-    h += [f"/* Parameters: {type(controller).__name__}.param_layout(), the values packed at "
-          f"Ts = {_num(Ts)} s. */"]
-    h += _struct(f"{name}_params", pf, "no parameters") + [""]
-    h += [f"/* State: {type(controller).__name__}.state_layout(); <name>_init sets it. */"]
-    h += _struct(f"{name}_vars", sf, "no state") + [""]
+    h += [f"/* Parameters: {ex.cls}.param_layout(), the values packed at Ts = {_num(ex.Ts)} "
+          "s. */"]
+    h += _struct(f"{name}_params", ex.pf, "no parameters") + [""]
+    h += [f"/* State: {ex.cls}.state_layout(); <name>_init sets it. */"]
+    h += _struct(f"{name}_vars", ex.sf, "no state") + [""]
     h += ["typedef struct {", f"    {name}_params params;", f"    {name}_vars vars;",
-          f"    double rec[{max(len(internals), 1)}];    /* internals of the last step */",
+          f"    double rec[{max(n_rec, 1)}];    /* internals of the last step */",
           f"}} {name}_state;", "",
           "/* Fill s with the exported parameters and the start state for the command u0 [V]. */",
           f"void {name}_init({name}_state *s, double u0);",
           "/* One sample: reference r [m], measurements meas -> valve command u [V]. */",
           f"double {name}_step({name}_state *s, double r, const double meas[{N_MEAS}]);", "",
           "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {guard} */", ""]
-    pinit, sinit = _initializer(pf, cp), _initializer(sf, cs)
+    return "\n".join(h)
+
+
+def _source(ex, banner, translated, cname, ret) -> str:
+    """``<name>.c``: the translated kernel, ``<name>_init`` and ``<name>_step``."""
+    name, n_rec = ex.name, len(ex.internals)
     c = [banner, "#include <math.h>", "", f'#include "{name}.h"', "",
          "/* the structs hold their doubles without padding, as the kernel's arrays */",
          f"typedef char {name}_params_packed[(sizeof({name}_params) == "
-         f"{max(cp.size, 1)} * sizeof(double)) ? 1 : -1];",
+         f"{max(ex.cp.size, 1)} * sizeof(double)) ? 1 : -1];",
          f"typedef char {name}_vars_packed[(sizeof({name}_vars) == "
-         f"{max(cs.size, 1)} * sizeof(double)) ? 1 : -1];", "",
-         f"/* the kernel {py.__qualname__} and its helpers, translated */",
-         prog.source([cname]).rstrip(), "",
+         f"{max(ex.cs.size, 1)} * sizeof(double)) ? 1 : -1];", "",
+         f"/* the kernel {ex.py.__qualname__} and its helpers, translated */",
+         translated.rstrip(), "",
          f"void {name}_init({name}_state *s, double u0)", "{",
-         f"    const {name}_params p = {pinit};",
-         f"    const {name}_vars v = {sinit};", "    int i;",
+         f"    const {name}_params p = {_initializer(ex.pf, ex.cp)};",
+         f"    const {name}_vars v = {_initializer(ex.sf, ex.cs)};", "    int i;",
          "    s->params = p;", "    s->vars = v;",
-         f"    for (i = 0; i < {max(len(internals), 1)}; i++) s->rec[i] = 0.0;"]
-    c += _assign_u0("params", pf, cp_u0) + _assign_u0("vars", sf, cs_u0)
-    if not (cp_u0.size or cs_u0.size):
+         f"    for (i = 0; i < {max(n_rec, 1)}; i++) s->rec[i] = 0.0;"]
+    c += _assign_u0("params", ex.pf, ex.cp_u0) + _assign_u0("vars", ex.sf, ex.cs_u0)
+    if not (ex.cp_u0.size or ex.cs_u0.size):
         c.append("    (void)u0;")
+    call = f"{cname}(cp, cs, r, mv, rec)"
     c += ["}", "",
           f"double {name}_step({name}_state *s, double r, const double meas[{N_MEAS}])", "{",
           f"    double m[{N_MEAS}];", "    wb_a1 cp, cs, mv, rec;", "    int i;",
           f"    for (i = 0; i < {N_MEAS}; i++) m[i] = meas[i];",
-          "    cp.d = (double *)&s->params;", f"    cp.n = {cp.size};",
-          "    cs.d = (double *)&s->vars;", f"    cs.n = {cs.size};",
+          "    cp.d = (double *)&s->params;", f"    cp.n = {ex.cp.size};",
+          "    cs.d = (double *)&s->vars;", f"    cs.n = {ex.cs.size};",
           "    mv.d = m;", f"    mv.n = {N_MEAS};",
-          "    rec.d = s->rec;", f"    rec.n = {len(internals)};",
-          f"    return {cname}(cp, cs, r, mv, rec);" if ret == F64 else
-          f"    return (double){cname}(cp, cs, r, mv, rec);", "}", ""]
-    return {f"{name}.h": "\n".join(h), f"{name}.c": "\n".join(c)}
+          "    rec.d = s->rec;", f"    rec.n = {n_rec};",
+          f"    return {call};" if ret == F64 else f"    return (double){call};", "}", ""]
+    return "\n".join(c)
 
 
 def controller_c(controller, name: str, directory, Ts: float = 1e-3) -> tuple:

@@ -10,9 +10,9 @@ platform.
   set before the end of initialization) with its unit, range and source; the start state
   ``y0, v0, Pa0, Pb0, ...`` (default: the operating point of the exported parameters at the
   given position), the loop's sample time ``Ts`` [s] and substeps ``nsub``;
-* ``sources/``: ``model.c`` and ``config.h`` (generated, :mod:`._fmucode`), the shared FMI layer
-  ``fmi2Functions.c`` and ``model.h``, ``all.c`` (the two in one translation unit) and
-  ``buildDescription.xml``; the FMI headers are the importer's;
+* ``sources/``: ``model.c`` and ``config.h`` (generated, :mod:`._fmucode`), the shared layer
+  ``fmi2Functions.c``, ``model_io.c`` and ``model.h``, ``all.c`` (the three in one translation
+  unit) and ``buildDescription.xml``; the FMI headers are the importer's;
 * ``binaries/<platform>/<name>.<so|dylib|dll>``: compiled here (``-O2 -ffp-contract=off``).
 
 ``fmi2DoStep`` runs the workbench's own loop for the held command: for a step that is a
@@ -48,12 +48,15 @@ from .. import __version__
 from .._checks import integer, number, show
 from ..options import ModelOptions
 from ..params import ServoParams
+from .controller import check_name, params_text
 from ._fmucode import (VR_EVENTS, VR_MODE, VR_NSUB, VR_P, VR_TS, VR_U, VR_X, VR_X0, config_h,
                        model_c)
 
 __all__ = ["fmu", "fmu_sources", "MODE_DESCRIPTION"]
 
 _LAYER = Path(__file__).with_name("fmi2")
+#: The shared layer's files, the same in every FMU.
+_LAYER_FILES = ("fmi2Functions.c", "model_io.c", "model.h")
 #: The friction-mode codes of the ``mode`` output.
 MODE_DESCRIPTION = "friction mode: 0 stick, 1 band, 2 slip, 3 end stop"
 _DATE = (1980, 1, 1, 0, 0, 0)
@@ -180,17 +183,17 @@ _BUILD = """<?xml version="1.0" encoding="UTF-8"?>
   <BuildConfiguration modelIdentifier={name}>
     <SourceFileSet language="C99">
       <SourceFile name="fmi2Functions.c"/>
+      <SourceFile name="model_io.c"/>
       <SourceFile name="model.c"/>
     </SourceFileSet>
   </BuildConfiguration>
 </fmiBuildDescription>
 """
 _ALL = ('/* every source of the FMU in one translation unit */\n#include "fmi2Functions.c"\n'
-        '#include "model.c"\n')
+        '#include "model_io.c"\n#include "model.c"\n')
 
 
 def _check_name(name) -> str:
-    from .controller import check_name
     return check_name(name)
 
 
@@ -220,33 +223,22 @@ def fmu_sources(params=None, model=None, *, name: str = "servo", y0: float = 0.0
         f"/* {name}: model.c of the FMU written by workbench {__version__} "
         "(workbench.export.fmu). Generated: do not edit.",
         f" * model options: {options.as_dict()}",
-        f" * parameters: {_param_text(params)}", " */"])
+        f" * parameters: {params_text(params)}", " */"])
     body = model_c(header, prog, params, options, op.x, op.u, Ts, nsub, plant.state_names,
-                   plant.state_units, mod.MODE_NAMES)
-    layer = {f: (_LAYER / f).read_text(encoding="utf-8") for f in ("fmi2Functions.c",
-                                                                   "model.h")}
+                   plant.state_units)
+    layer = {f: (_LAYER / f).read_text(encoding="utf-8") for f in _LAYER_FILES}
     h = hashlib.sha256()
     for part in (md0, body, *layer.values()):
         h.update(part.encode())
     guid = "{" + str(uuid.UUID(bytes=h.digest()[:16], version=4)) + "}"
     files = {"modelDescription.xml": md0.replace("{GUID}", guid),
-             "sources/config.h": config_h(name, guid, mod.NX, len(params.vector())),
+             "sources/config.h": config_h(name, guid, mod.NX, len(params.vector()),
+                                          mod.I_stroke),
              "sources/model.c": body,
-             "sources/model.h": layer["model.h"],
-             "sources/fmi2Functions.c": layer["fmi2Functions.c"],
+             **{f"sources/{f}": layer[f] for f in _LAYER_FILES},
              "sources/all.c": _ALL,
              "sources/buildDescription.xml": _BUILD.format(name=quoteattr(name))}
     return {k: v.encode("utf-8") for k, v in files.items()}
-
-
-def _param_text(params) -> str:
-    from .controller import _design_params
-
-    class _Holder:
-        pass
-    h = _Holder()
-    h.params = params
-    return _design_params(h)
 
 
 def _zip(files: dict) -> bytes:
