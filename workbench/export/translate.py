@@ -88,7 +88,7 @@ class Program:
     >>> name, ret
     ('ex_twice', float)
     >>> print(prog.source([name]).strip().splitlines()[-4:])
-    ['static double ex_twice(double x)', '{', '    return (2.0 * x);', '}']
+    ['static double ex_twice(double x)', '{', '    return 2.0 * x;', '}']
     """
 
     def __init__(self, prefix: str = "wb_", provided: dict | None = None):
