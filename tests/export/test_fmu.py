@@ -287,6 +287,23 @@ def test_the_fmus_relations_are_the_python_checks():
 
 
 @pytest.mark.bad_input
+def test_a_model_whose_law_leaves_the_subset_names_the_model_and_the_construct(monkeypatch):
+    """A friction law's guard written outside the subset (here: an exception) is refused with
+    the model options and the construct, the function and the line."""
+    from workbench.model import friction_stribeck
+
+    def gfun(x, mode, s, p):
+        raise RuntimeError("not exportable")
+    gfun._jit_options = {}
+    monkeypatch.setattr(friction_stribeck, "gfun", gfun)
+    from workbench.model import compiled
+    monkeypatch.setattr(compiled, "_MEMO", {})
+    with pytest.raises(TypeError, match=r"the model 'stribeck' .* cannot be exported: cannot "
+                                        r"export .*gfun .*line \d+: raise"):
+        fmu_sources(model={"friction": "stribeck"})
+
+
+@pytest.mark.bad_input
 @pytest.mark.parametrize("kwargs, kind, message", [
     (dict(path="servo.zip"), ValueError, "path must end in .fmu"),
     (dict(path="x.fmu", name="1x"), ValueError, "name must be a C identifier"),

@@ -214,7 +214,11 @@ def fmu_sources(params=None, model=None, *, name: str = "servo", y0: float = 0.0
     plant = Plant(params, options)              # the parameter checks of the options
     op = operating_point(params, y0, "forward", options)
     mod = module(options)
-    prog = plant_program(mod)
+    try:
+        prog = plant_program(mod)
+    except TypeError as exc:        # UnsupportedError, or a law the C printer cannot print
+        raise type(exc)(f"the model {options.tag!r} ({options.as_dict()}) cannot be exported: "
+                        f"{exc}") from None
     description = (f"Pneumatic rodless-cylinder position servo (Festo MPYE valve, SMC CY3R25-200), "
                    f"model {options.tag!r}, the workbench's loop inside fmi2DoStep")
     md0 = _model_description(name, "{GUID}", params, options, op.x, op.u, Ts, nsub,
