@@ -15,7 +15,7 @@ import tempfile
 from pathlib import Path
 
 __all__ = ["CFLAGS", "find_compiler", "compile_shared", "compile_program", "CompileError",
-           "NoCompilerError", "fmi_include_dir"]
+           "NoCompilerError", "fmi_include_dir", "build_dir"]
 
 #: Flags every exported file is compiled with in the tests.
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off")

@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = ["Scalar", "Arr", "Tup", "F64", "I64", "BOOL", "unify", "ctype", "mangle",
-           "is_scalar", "is_numeric", "typedefs", "HELPERS", "helper_source"]
+           "typedefs", "HELPERS", "helper_source"]
 
 
 @dataclass(frozen=True)
@@ -65,14 +65,6 @@ I64 = Scalar("int", 1)
 F64 = Scalar("float", 2)
 _SCALAR_C = {BOOL: "int", I64: "long long", F64: "double"}
 _SCALAR_M = {BOOL: "b", I64: "i", F64: "d"}
-
-
-def is_scalar(t) -> bool:
-    return isinstance(t, Scalar)
-
-
-def is_numeric(t) -> bool:
-    return isinstance(t, Scalar)
 
 
 def unify(a, b):

@@ -31,7 +31,12 @@ line.
 
 Differences from numba that remain: a division by zero raises ``ZeroDivisionError`` in numba
 (its default error model) and gives IEEE inf/nan in C; out-of-range indices are undefined in
-both (numba does not check bounds by default).
+both (numba does not check bounds by default). LLVM, numba's compiler, computes a float power
+with the constant exponent 0, 1, -1, 2 or 0.5 without calling ``pow`` (whose last bit can differ
+from ``x * x``, ``1 / x`` and ``sqrt``); the translator does the same for an exponent that is a
+constant in the source (a literal, a module constant), but not for one that LLVM finds constant
+only after propagating a local variable (``e = 0.5; x ** e``): write such exponents as
+constants.
 """
 from __future__ import annotations
 
@@ -100,7 +105,6 @@ class Program:
         self.helpers: set = set()
         self.types: list = []
         self._convs: dict = {}
-        self._emitted: list = []
         self._names.update(p.cname for p in self.provided.values())
 
     # -------------------------------------------------------------- specialisations
