@@ -184,7 +184,7 @@ def test_a_pack_that_uses_u0_otherwise_is_refused():
 
 @pytest.mark.bad_input
 def test_a_kernel_that_returns_no_number_is_refused():
-    with pytest.raises(TypeError, match="must return the command u"):
+    with pytest.raises(TypeError, match="must return the (valve )?command u"):
         controller_source(_TupleOut(), "bad")
 
 

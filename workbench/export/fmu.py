@@ -202,16 +202,16 @@ def fmu_sources(params=None, model=None, *, name: str = "servo", y0: float = 0.0
     """The text files of the FMU (``modelDescription.xml`` and ``sources/...``) as
     {archive path: bytes}; parameters as :func:`fmu`."""
     from ..model.operating import operating_point
-    from ..model.plant import DEFAULT_NSUB, Plant
+    from ..model.plant import Plant
     from ..model.variants import module
     from ._plant import plant_program
     params = ServoParams.coerce(params)
     options = ModelOptions.coerce(model)
     name = _check_name(name)
     Ts = number("Ts", Ts, "s", positive=True)
-    nsub = DEFAULT_NSUB if nsub is None else integer("nsub", nsub, minimum=1)
     y0 = number("y0", y0, "m")
     plant = Plant(params, options)              # the parameter checks of the options
+    nsub = None if nsub is None else integer("nsub", nsub, minimum=1)
     op = operating_point(params, y0, "forward", options)
     mod = module(options)
     try:
@@ -219,6 +219,7 @@ def fmu_sources(params=None, model=None, *, name: str = "servo", y0: float = 0.0
     except TypeError as exc:        # UnsupportedError, or a law the C printer cannot print
         raise type(exc)(f"the model {options.tag!r} ({options.as_dict()}) cannot be exported: "
                         f"{exc}") from None
+    nsub = plant.default_nsub(Ts) if nsub is None else nsub
     description = (f"Pneumatic rodless-cylinder position servo (Festo MPYE valve, SMC CY3R25-200), "
                    f"model {options.tag!r}, the workbench's loop inside fmi2DoStep")
     md0 = _model_description(name, "{GUID}", params, options, op.x, op.u, Ts, nsub,
@@ -297,7 +298,9 @@ def fmu(params=None, model=None, path="servo.fmu", *, name: str | None = None,
     Ts : float
         Sample time [s] of the loop inside ``fmi2DoStep``. Default 1e-3.
     nsub : int, optional
-        RK4 substeps per sample. Default: :data:`workbench.model.plant.DEFAULT_NSUB` (3).
+        RK4 substeps per sample. Default: those :func:`workbench.simulate` uses for these
+        parameters and this Ts (its accuracy budget, :meth:`workbench.Plant.default_nsub`);
+        they stay fixed when parameters are changed through FMI.
     binary : bool
         Compile the binary for this platform (needs a C compiler). Default True; False
         writes a source-only FMU.
