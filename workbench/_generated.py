@@ -22,6 +22,10 @@ def pow_diff(b, e):
 SIDES = ('forward', 'reverse')
 MODES = ('slip', 'band', 'stick')
 N_CONSTS = 24
+#: Length of ServoParams.vector(), and of the parameters-alone values a Plant appends
+#: to it (derived).
+N_PARAMS = 39
+N_DERIVED = 18
 
 #: The model options this module implements, and their short name.
 OPTIONS = {'spool': False, 'heat': 'adiabatic', 'lines': False, 'centre': 'paper', 'friction': 'zeroband'}
@@ -94,9 +98,31 @@ PATH_KINDS = {'forward': ('orifice', 'gap', 'gap', 'orifice'), 'reverse': ('gap'
 
 
 @jit(inline='always')
+def derived_forward(p):
+    """The forward side's subexpressions of the parameters alone (what consts_forward reads from
+    p[N_PARAMS + 0:]), a tuple."""
+    R = p[0]  # R
+    kappa = p[1]  # kappa
+    T = p[2]  # T
+    stroke = p[20]  # stroke
+    mass = p[21]  # mass
+    t0 = 1/mass
+    t5 = 1/(kappa - 1)
+    t7 = 1/kappa
+    t10 = kappa + 1
+    t11 = kappa*t5
+    t12 = (2/t10)**t11
+    t13 = math.sqrt(t5*pow_diff(2**t11*t10**(-t11), t7))
+    t17 = (1/2)*stroke
+    t24 = R*T
+    return (t0, t5, t7, t10, t11, t12, t13, t17, t24)
+
+
+@jit(inline='always')
 def consts_forward(u, p):
     """Subexpressions of the forward-side f that depend only on the command u [V] and the parameters p;
-    computed once per sample. Returns a tuple of N_CONSTS floats."""
+    computed once per sample (those of the parameters alone read from p when it
+    carries them: derived_forward). Returns a tuple of N_CONSTS floats."""
     R = p[0]  # R
     kappa = p[1]  # kappa
     T = p[2]  # T
@@ -116,20 +142,31 @@ def consts_forward(u, p):
     P_q = p[16]  # p_flow_test
     stroke = p[20]  # stroke
     mass = p[21]  # mass
-    t0 = 1/mass
+    if p.shape[0] > N_PARAMS:
+        t0 = p[39]
+        t5 = p[40]
+        t7 = p[41]
+        t10 = p[42]
+        t11 = p[43]
+        t12 = p[44]
+        t13 = p[45]
+        t17 = p[46]
+        t24 = p[47]
+    else:
+        t0 = 1/mass
+        t5 = 1/(kappa - 1)
+        t7 = 1/kappa
+        t10 = kappa + 1
+        t11 = kappa*t5
+        t12 = (2/t10)**t11
+        t13 = math.sqrt(t5*pow_diff(2**t11*t10**(-t11), t7))
+        t17 = (1/2)*stroke
+        t24 = R*T
     t3 = u - 5
     t4 = (1/96)*math.pi*d_s*gap**3/(R*T*mu*(L_0 + (1/5)*t3*x_max))
-    t5 = 1/(kappa - 1)
-    t7 = 1/kappa
     t8 = (1/1000)*math.sqrt(2)*C*k_S*math.sqrt(kappa)*(q1*t3 + q2*t3**2 + q3*t3**3 + q4*t3**4)/(P_q*math.sqrt(R))
     t9 = P_s*t8
-    t10 = kappa + 1
-    t11 = kappa*t5
-    t12 = (2/t10)**t11
-    t13 = math.sqrt(t5*pow_diff(2**t11*t10**(-t11), t7))
-    t17 = (1/2)*stroke
     t23 = P_e*t8
-    t24 = R*T
     return (t0, t3, t4, t5, t7, t8, t9, t10, t11, t12, t13, t17, t23, t24, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
@@ -526,9 +563,31 @@ def jac_forward(x, u, s_v, p):
 
 
 @jit(inline='always')
+def derived_reverse(p):
+    """The reverse side's subexpressions of the parameters alone (what consts_reverse reads from
+    p[N_PARAMS + 9:]), a tuple."""
+    R = p[0]  # R
+    kappa = p[1]  # kappa
+    T = p[2]  # T
+    stroke = p[20]  # stroke
+    mass = p[21]  # mass
+    t0 = 1/mass
+    t5 = 1/(kappa - 1)
+    t7 = 1/kappa
+    t10 = kappa + 1
+    t11 = kappa*t5
+    t12 = (2/t10)**t11
+    t13 = math.sqrt(t5*pow_diff(2**t11*t10**(-t11), t7))
+    t17 = (1/2)*stroke
+    t24 = R*T
+    return (t0, t5, t7, t10, t11, t12, t13, t17, t24)
+
+
+@jit(inline='always')
 def consts_reverse(u, p):
     """Subexpressions of the reverse-side f that depend only on the command u [V] and the parameters p;
-    computed once per sample. Returns a tuple of N_CONSTS floats."""
+    computed once per sample (those of the parameters alone read from p when it
+    carries them: derived_reverse). Returns a tuple of N_CONSTS floats."""
     R = p[0]  # R
     kappa = p[1]  # kappa
     T = p[2]  # T
@@ -548,20 +607,31 @@ def consts_reverse(u, p):
     P_q = p[16]  # p_flow_test
     stroke = p[20]  # stroke
     mass = p[21]  # mass
-    t0 = 1/mass
+    if p.shape[0] > N_PARAMS:
+        t0 = p[48]
+        t5 = p[49]
+        t7 = p[50]
+        t10 = p[51]
+        t11 = p[52]
+        t12 = p[53]
+        t13 = p[54]
+        t17 = p[55]
+        t24 = p[56]
+    else:
+        t0 = 1/mass
+        t5 = 1/(kappa - 1)
+        t7 = 1/kappa
+        t10 = kappa + 1
+        t11 = kappa*t5
+        t12 = (2/t10)**t11
+        t13 = math.sqrt(t5*pow_diff(2**t11*t10**(-t11), t7))
+        t17 = (1/2)*stroke
+        t24 = R*T
     t3 = 5 - u
     t4 = (1/96)*math.pi*d_s*gap**3/(R*T*mu*(L_0 + (1/5)*t3*x_max))
-    t5 = 1/(kappa - 1)
-    t7 = 1/kappa
     t8 = (1/1000)*math.sqrt(2)*C*k_S*math.sqrt(kappa)*(q1*t3 + q2*t3**2 + q3*t3**3 + q4*t3**4)/(P_q*math.sqrt(R))
-    t10 = kappa + 1
-    t11 = kappa*t5
-    t12 = (2/t10)**t11
-    t13 = math.sqrt(t5*pow_diff(2**t11*t10**(-t11), t7))
     t15 = P_e*t8
-    t17 = (1/2)*stroke
     t21 = P_s*t8
-    t24 = R*T
     return (t0, t3, t4, t5, t7, t8, t10, t11, t12, t13, t15, t17, t21, t24, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
@@ -954,6 +1024,34 @@ def jac_reverse(x, u, s_v, p):
     out[3, 2] = 0
     out[3, 3] = t78*(t4 + t59*(-t62 + ((((t55*t67*(-t24*t65*t70 + t64*t79)/t66) if t68 else (0))) if t69 else (-((t55*t80*(t20*t23*t70*t73 - t72*t79)/t74 + t76) if t77 else (t43))))))
     out[3, 4] = t59*t78*(-P_e*t10*t56*t61 + ((((t57*t67) if t68 else (P_s*t58))) if t69 else (-((t57*t80) if t77 else (P_b*t58)))))
+    return out
+
+
+@jit
+def derived(p):
+    """The values consts_<side> reads from a parameter vector that carries them: p = [ServoParams.vector(), derived(vector)]
+    (what workbench.Plant builds). An array of N_DERIVED floats."""
+    out = np.empty(18)
+    d = derived_forward(p)
+    out[0] = d[0]
+    out[1] = d[1]
+    out[2] = d[2]
+    out[3] = d[3]
+    out[4] = d[4]
+    out[5] = d[5]
+    out[6] = d[6]
+    out[7] = d[7]
+    out[8] = d[8]
+    d = derived_reverse(p)
+    out[9] = d[0]
+    out[10] = d[1]
+    out[11] = d[2]
+    out[12] = d[3]
+    out[13] = d[4]
+    out[14] = d[5]
+    out[15] = d[6]
+    out[16] = d[7]
+    out[17] = d[8]
     return out
 
 

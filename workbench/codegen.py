@@ -21,6 +21,10 @@ What the generated module provides to the rest of the package (its interface)
   whose dynamics are generated: an end stop moves like stick);
 * ``consts(u, side, p)`` and ``rhs(x, side, mode, s_v, p, c)``: the hot path (the state ``x``
   is a tuple of ``NX`` floats; ``c`` the per-sample constants of the held command);
+  ``derived(p)``: the parameters-alone constants (``N_DERIVED`` of them) that a
+  :class:`~workbench.Plant` appends to its parameter vector after the ``N_PARAMS`` of
+  :meth:`ServoParams.vector`, so that ``consts`` reads them instead of computing them every
+  sample (it computes them, with the same arithmetic, from a plain vector);
 * ``axpy``, ``rk4_sum``, ``set_yv``, ``as_state``: arithmetic on state tuples for the
   integrator, unrolled for ``NX``;
 * per side: ``f_<side>_<mode>(x, u, s_v, p)``, ``flows_<side>``, ``paths_<side>``,
@@ -185,29 +189,55 @@ def _side_parts(exprs_by_mode, states=STATES) -> dict:
     return dict(repl=repl, is_const=is_const, consts=consts, used_p=used_p, modes=per_mode)
 
 
-def _side_functions(side, exprs_by_mode, doc_by_mode, states=STATES):
+def _side_functions(side, exprs_by_mode, doc_by_mode, states=STATES, offset=0):
     """The hot path of one valve side, split in two so the simulator pays for the parts that
     depend only on the held command and the parameters once per sample:
 
     * ``consts_<side>(u, p)``: those subexpressions, as a tuple of :data:`N_CONSTS` floats;
-    * ``core_<side>_<mode>(y, v, P_a, P_b, s_v, p, c)``: dx/dt from the state and the tuple;
-    * ``f_<side>_<mode>(y, v, P_a, P_b, u, s_v, p)``: the plain form, the two composed.
+    * ``core_<side>_<mode>(x, s_v, p, c)``: dx/dt from the state tuple and the constants;
+    * ``f_<side>_<mode>(x, u, s_v, p)``: the plain form, the two composed;
+    * ``derived_<side>(p)``: the subexpressions that depend on the parameters alone (powers
+      of kappa, the critical flow function, ...), which ``consts_<side>`` reads from
+      ``p[N_PARAMS + offset + i]`` when the parameter vector carries them (a
+      :class:`~workbench.Plant`'s does: :func:`derived`), else computes with the same
+      arithmetic, so a plain ``ServoParams.vector()`` gives the same numbers.
 
     One common-subexpression elimination over the three modes of the side names the shared
-    constants once (:func:`_side_parts`)."""
+    constants once (:func:`_side_parts`). Returns (sources, number of derived values)."""
     pr = _Printer()
     parts = _side_parts(exprs_by_mode, states)
     repl, is_const, consts = parts["repl"], parts["is_const"], parts["consts"]
+    params = set(PARAMS)
+    pconst = []                       # replacements of the parameters alone
+    for sym, e in repl:
+        if is_const[sym] and e.free_symbols <= (params | set(pconst)):
+            pconst.append(sym)
     out = []
+    used = set().union(*(dict(repl)[t].free_symbols for t in pconst)) & params if pconst \
+        else set()
+    out.append("\n".join(
+        ["@jit(inline='always')", f"def derived_{side}(p):",
+         f'    """The {side} side\'s subexpressions of the parameters alone (what '
+         f'consts_{side} reads from\n    p[N_PARAMS + {offset}:]), a tuple."""']
+        + _param_lines(used)
+        + [f"    {sym} = {pr.doprint(e)}" for sym, e in repl if sym in pconst]
+        + [f"    return ({', '.join(map(str, pconst))}{',' if len(pconst) == 1 else ''})"
+           if pconst else "    return ()"]))
     # consts function: every constant used by any mode
     body = ["@jit(inline='always')",
             f"def consts_{side}(u, p):",
             f'    """Subexpressions of the {side}-side f that depend only on the command u [V]'
-            f" and the parameters p;\n    computed once per sample. Returns a tuple of "
+            f" and the parameters p;\n    computed once per sample (those of the parameters "
+            f"alone read from p when it\n    carries them: derived_{side}). Returns a tuple of "
             f'N_CONSTS floats."""']
     body += _param_lines(parts["used_p"])
+    if pconst:
+        body.append("    if p.shape[0] > N_PARAMS:")
+        body += [f"        {sym} = p[{len(PARAMS) + offset + i}]" for i, sym in enumerate(pconst)]
+        body.append("    else:")
+        body += [f"        {sym} = {pr.doprint(e)}" for sym, e in repl if sym in pconst]
     for sym, e in repl:
-        if is_const[sym]:
+        if is_const[sym] and sym not in pconst:
             body.append(f"    {sym} = {pr.doprint(e)}")
     # padded to the module's length by _pad_consts once both sides are known
     items = [str(t) for t in consts] or ["0.0"]
@@ -233,7 +263,26 @@ def _side_functions(side, exprs_by_mode, doc_by_mode, states=STATES):
             f"def f_{side}_{mode}(x, u, s_v, p):",
             f'    """{doc_by_mode[mode]}"""',
             f"    return core_{side}_{mode}(x, s_v, p, consts_{side}(u, p))"]))
-    return out
+    return out, len(pconst)
+
+
+def _derived_source(counts) -> str:
+    """``derived(p)``: the parameters-alone subexpressions of both sides as one array, what
+    a Plant appends to its parameter vector (``N_DERIVED`` values after ``N_PARAMS``)."""
+    lines = ["@jit", "def derived(p):",
+             '    """The values consts_<side> reads from a parameter vector that carries them: '
+             "p = [ServoParams.vector(), derived(vector)]\n    (what workbench.Plant builds). "
+             'An array of N_DERIVED floats."""',
+             f"    out = np.empty({sum(counts)})"]
+    k = 0
+    for side, n in zip(SIDES, counts):
+        if n:
+            lines.append(f"    d = derived_{side}(p)")
+            for i in range(n):
+                lines.append(f"    out[{k}] = d[{i}]")
+                k += 1
+    lines.append("    return out")
+    return "\n".join(lines)
 
 
 #: Length of the tuple returned by consts_<side> (both sides padded to it), at least: a
@@ -375,6 +424,10 @@ def generate_source(options=None) -> str:
         "SIDES = " + repr(SIDES),
         "MODES = " + repr(modes),
         "N_CONSTS = @n_consts@",
+        "#: Length of ServoParams.vector(), and of the parameters-alone values a Plant appends",
+        "#: to it (derived).",
+        f"N_PARAMS = {len(PARAM_ORDER)}",
+        "N_DERIVED = @n_derived@",
         "",
         "#: The model options this module implements, and their short name.",
         f"OPTIONS = {options.as_dict()!r}",
@@ -403,14 +456,17 @@ def generate_source(options=None) -> str:
               f"PATHS = {PATHS!r}", f"PATH_KINDS = {d.path_kinds or PATH_KINDS!r}", ""]
     xdoc = (f"x = ({', '.join(f'{n} [{u}]' for n, u in zip(d.state_names, d.state_units))})"
             " a tuple")
+    counts = []
     for side in SIDES:
         docs = {mode: (f"dx/dt on the {side} valve side in the {mode} friction mode.\n\n"
                        f"    Arguments: {xdoc}, u [V], s_v "
                        f"(sign of {'v' if mode == 'slip' else 'Fp'}; unused in stick), p.\n"
                        f"    Returns dx/dt, a tuple in the units of x per second.\n    ")
                 for mode in modes}
-        for src in _side_functions(side, {m: list(d.f_all[side][m]) for m in modes}, docs,
-                                   states):
+        srcs, n_derived = _side_functions(side, {m: list(d.f_all[side][m]) for m in modes},
+                                          docs, states, offset=sum(counts))
+        counts.append(n_derived)
+        for src in srcs:
             parts += ["", src, ""]
         dMa, dMb = d.flows[side]
         parts += ["", _function(
@@ -429,6 +485,7 @@ def generate_source(options=None) -> str:
             f"Jacobian [df/dx | df/du] ({nx} x {nx + 1}) of the slip-mode f on the {side} side."
             "\n\n    Friction enters as its viscous part. Arguments: x, u, s_v, p.\n    ",
             shape=(nx, nx + 1), states=states), ""]
+    parts += ["", _derived_source(counts), ""]
     parts += ["", _side_source(d.side_state), ""]
     parts += ["", _rest_source(d), ""]
     parts += ["", _dispatch_source(modes), ""]
@@ -455,6 +512,7 @@ def generate_source(options=None) -> str:
               ""]
     text, n_consts = _pad_consts("\n".join(parts).rstrip() + "\n")
     text = text.replace("@n_consts@", str(n_consts), 1)
+    text = text.replace("@n_derived@", str(sum(counts)), 1)
     # tidy: the printer writes math.sqrt etc.; nothing else to import
     return text
 

@@ -102,7 +102,6 @@ class Plant:
 
     def __init__(self, params: ServoParams | None = None, model=None):
         self.params = params = ServoParams.coerce(params)
-        self.p = params.vector()
         self.options = ModelOptions.coerce(model).check_params(params)
         if self.options.is_base:
             self.kernels = BASE
@@ -112,6 +111,11 @@ class Plant:
             check = getattr(FRICTION_LAWS[self.model.FRICTION], "check_params", None)
             if check is not None:                 # what a friction law needs of params
                 check(params)
+        vec = params.vector()
+        #: The parameter vector the compiled numerics run on: ServoParams.vector() and the
+        #: model's constants of the parameters alone (``model.derived``), computed once here
+        #: instead of at every sample.
+        self.p = np.concatenate([vec, self.model.derived(vec)])
 
     def __repr__(self):
         model = "" if self.options.is_base else f", model={self.options.tag!r}"
