@@ -383,18 +383,18 @@ def _dask_overhead(client, n_tasks=2000):
     return dict(dask_per_task_s=per_task, dask_round_trip_s=float(np.median(trips)))
 
 
-def _loop_share() -> dict:
-    """Of one run's wall time (simulate + metrics, in this process), the share spent inside
-    the compiled loop (which releases the GIL): what bounds the threads' speed-up."""
+def _loop_share(n: int = 20) -> dict:
+    """Of a chunk's wall time (n runs through the batch path, in this process), the share
+    spent inside the compiled batch call (which releases the GIL): what bounds the threads'
+    speed-up."""
     from workbench.ensemble import outputs
-    from workbench.simulate import run as run_mod
-    spec = scaling_spec(1)
-    run = spec.run(0)
-    outputs.run_one(spec, run)
-    orig, inside = run_mod.compiled_loop, [0.0]
+    from workbench.simulate import batch as batch_mod
+    spec = scaling_spec(n)
+    outputs.run_chunk(spec, range(2))
+    orig, inside = batch_mod.compiled_batch, [0.0]
 
-    def timed(kern, kernel):
-        fn = orig(kern, kernel)
+    def timed(kern, kernel, label=None):
+        fn = orig(kern, kernel, label)
 
         def call(*a):
             t0 = time.perf_counter()
@@ -402,15 +402,17 @@ def _loop_share() -> dict:
             inside[0] += time.perf_counter() - t0
             return r
         return call
-    run_mod.compiled_loop = timed
+    batch_mod.compiled_batch = timed
     try:
-        reps, t0 = 20, time.perf_counter()
+        reps, t0 = 3, time.perf_counter()
         for _ in range(reps):
-            outputs.run_one(spec, run, cache=outputs._Cache())
-        total = (time.perf_counter() - t0) / reps
+            outputs._CACHE = outputs._Cache()
+            outputs.run_chunk(spec, range(n))
+        total = (time.perf_counter() - t0) / reps / n
     finally:
-        run_mod.compiled_loop = orig
-    return dict(run_s=total, loop_s=inside[0] / reps, gil_share=1 - inside[0] / reps / total)
+        batch_mod.compiled_batch = orig
+    loop = inside[0] / reps / n
+    return dict(run_s=total, loop_s=loop, gil_share=1 - loop / total)
 
 
 def _load() -> float:
@@ -472,7 +474,8 @@ def scaling_report(sc) -> str:
     d = max((r for r in sc["rows"] if r["engine"] == "dask"), key=lambda r: r["n"])
     lo = sc["loop"]
     lines += [f"  one run: {lo['run_s'] * 1e3:.1f} ms, of which {lo['loop_s'] * 1e3:.1f} ms in "
-              f"the compiled loop (GIL released); {100 * lo['gil_share']:.0f} % holds the GIL",
+              f"the compiled batch call (GIL released); {100 * lo['gil_share']:.0f} % holds the "
+              "GIL",
               f"  Dask: {d['dask_per_task_s'] * 1e3:.2f} ms per task (2000 no-op tasks), round "
               f"trip {d['dask_round_trip_s'] * 1e3:.1f} ms; cluster start "
               f"{d['cluster_start_s']:.1f} s (not in the times above)",
@@ -509,17 +512,21 @@ def _fig_scaling(fs, sc):
 
 def build(fs) -> None:
     """The figure-set entry: measure, print, and write figures/bench/bench.json."""
+    from ._bench_batch import before_after, cold_compile, per_substep
     from ._bench_export import measure_export
     if fs.quick:          # checks the build, not the speed: a fraction of the runs
         res = measure(repeat_fast=1, t_end=2.0)
         res["models"] = model_variants(repeat=1, t_end=2.0, first_repeat=1, first_all=False)
         res["scaling"] = scaling(sizes=(4,))     # every engine, few runs
         res["export"] = measure_export(t_end=2.0, repeat=1)
+        res["batch"] = dict(before_after=before_after(n=8), per_substep=per_substep(1))
     else:
         res = measure()
         res["models"] = model_variants()
         res["scaling"] = scaling()
         res["export"] = measure_export()
+        res["batch"] = dict(before_after=before_after(), per_substep=per_substep(),
+                            cold_compile=cold_compile())
     write(fs, res)
 
 
@@ -592,6 +599,22 @@ def write(fs, res) -> None:
                            "measurements. The FMU's step is set-input, `fmi2DoStep`, "
                            "get-outputs called from C; the compiled loop's time per sample is "
                            "`wb.simulate` with the same commands.")
+    bt = res.get("batch")        # (a stored bench.json from before the section has none)
+    if bt is not None:
+        from ._bench_batch import batch_report
+        ba, ps = bt["before_after"], bt["per_substep"]
+        fs.numbers["batch_speedup_1000"] = round(ba["speedup"], 2)
+        fs.numbers["batch_seconds_1000"] = round(ba["seconds_after"], 2)
+        fs.numbers["loop_over_c_per_substep"] = round(ps["ratio_loop_over_c"], 2)
+        fs.sections.append(
+            "## Many rigs per compiled call (`workbench.simulate.batch`)\n\n```\n"
+            + batch_report(bt) + "\n```\n\nBefore: the path and default of earlier versions "
+            "(one `wb.simulate` per run, reduced in Python, 3 RK4 substeps per sample); after: "
+            "the batch path (many runs in one compiled call, metrics reduced inside it) at "
+            "the default accuracy budget (1e-6 m: one substep per sample on these rigs). "
+            "The loop's cost per substep is the slope between 1 and 3 substeps, so it "
+            "leaves out what a sample costs once (the controller, the sensors, the "
+            "metrics); the C loop runs the same generated equations in open loop.")
     _fig_scaling(fs, sc)
     fs.numbers["scaling_speedup_1000"] = {r["engine"]: round(r["speedup"], 2)
                                           for r in sc["rows"] if r["n"] == max(SIZES)}
@@ -607,15 +630,16 @@ def _engine_text(sc) -> str:
     n0 = min(r["n"] for r in sc["rows"])
     start = at[("processes", n0)] - at[("serial", n0)] / 2
     lo = sc["loop"]
-    return (f"The default local engine is threads: one run spends "
-            f"{100 * (1 - lo['gil_share']):.0f} % of its time in the compiled loop, which "
-            "releases the GIL, so two threads can overlap all but the "
-            f"{100 * lo['gil_share']:.0f} % that holds it; the threads share the compiled code "
-            "and the cached operating points, and nothing is pickled or started. Worker "
-            f"processes pay their start ({start:.1f} s for 2 spawned interpreters at {n0} runs, "
-            "included above) and the pickling of every chunk; a numba prange over runs would "
-            "remove only the GIL-held share, at the price of the metrics rewritten in numba "
-            "and every run's signals held at once. On a machine shared with other work "
+    return (f"The default local engine is threads: a run of the batch path spends "
+            f"{100 * (1 - lo['gil_share']):.0f} % of its time in the compiled call, which "
+            "releases the GIL (the runs of a chunk and their metrics), so two threads can "
+            f"overlap all but the {100 * lo['gil_share']:.0f} % that holds it (each run's "
+            "parameters, operating point and packing in Python); the threads share the "
+            "compiled code and the cached operating points, and nothing is pickled or started. "
+            f"Worker processes pay their start ({start:.1f} s for 2 spawned interpreters at "
+            f"{n0} runs, included above) and the pickling of every chunk; a numba prange over "
+            "the runs of a chunk would leave the same Python share. On a machine shared with "
+            "other work "
             f"(load average {sc['load_before']:.1f}-{sc['load_after']:.1f} on 2 cores) the "
             "speed-ups above measure the share of the cores this build got, not the engines.")
 

@@ -70,5 +70,5 @@ def rig_noise_free():
     x0 = wb.operating_point(p, 0.0).x.copy()
     x0[0] = -0.1
     res = wb.simulate(wb.Plant(p), wb.IncrementalPID.table4(), wb.reference.pulse(), 20.0,
-                      x0=x0)
+                      x0=x0, nsub=wb.model.DEFAULT_NSUB)       # the replay's integrator
     return wb.identification.RigData.from_result(res), res

@@ -421,12 +421,18 @@ def test_a_run_that_blows_up_exits_1_with_its_cause_and_writes_nothing(tmp_path,
     toml.write_text("[cylinder]\nmass = 1e-6\n")
     out, png = tmp_path / "run.csv", tmp_path / "run.png"
     assert main(["simulate", "--params", str(toml), "--step-size", "0.05", "--out", str(out),
-                 "--plot", str(png)]) == 1
+                 "--plot", str(png), "--nsub", "3"]) == 1
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1
     assert re.fullmatch(r"workbench: error: simulation stopped at t = [0-9.]+ s: the state left "
                         r"the physical range \(.*\); likely cause: .*mass 1e-06 kg.* \(no "
                         r"output written\)\n", err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.toml"]
+    # with the default accuracy budget the rig is refused before the run: exit 2, one line
+    assert main(["simulate", "--params", str(toml), "--step-size", "0.05", "--out",
+                 str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "RK4 needs" in err and "mass 1e-06 kg" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.toml"]
 
 

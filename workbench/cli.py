@@ -154,6 +154,12 @@ def _build_parser():
                    help=f"sample time [s] (default 1e-3), in (0, {TS_MAX:g}]")
     s.add_argument("--y0", type=float, default=0.0,
                    help="start position [m] (default 0), inside the stroke")
+    acc = s.add_mutually_exclusive_group()
+    acc.add_argument("--accuracy", type=float, metavar="M",
+                     help="budget on the position's integration error [m] (default 1e-6): "
+                          "the RK4 substeps per sample are chosen to meet it")
+    acc.add_argument("--nsub", type=int, metavar="N",
+                     help="RK4 substeps per sample, fixed (instead of --accuracy)")
     s.add_argument("--record-every", type=int, default=1, metavar="N",
                    help=f"record every N-th sample (default 1); a run records at most "
                         f"{MAX_RECORDED} samples")
@@ -317,8 +323,13 @@ def _check_numbers(args) -> dict:
         raise CLIError(f"omega must be <= pi/Ts = {math.pi / Ts:.6g} rad/s (the sampling's "
                        f"Nyquist frequency), got {omega:g}")
     record_every = integer("record_every", args.record_every, minimum=1)
+    step = {}
+    if getattr(args, "nsub", None) is not None:
+        step["nsub"] = integer("nsub", args.nsub, minimum=1)
+    if getattr(args, "accuracy", None) is not None:
+        step["accuracy"] = number("accuracy", args.accuracy, "m", positive=True)
     return dict(t_end=t_end, Ts=Ts, y0=y0, step_size=step_size, omega=omega,
-                record_every=record_every)
+                record_every=record_every, step=step)
 
 
 def _check_size(t_end: float, Ts: float, record_every: int, plot: bool = False) -> int:
@@ -402,7 +413,7 @@ def _simulate(args) -> str:
     op = wb.operating_point(params, y0)
     extra = {} if nums["record_every"] == 1 else {"record_every": nums["record_every"]}
     res = wb.simulate(wb.Plant(params), controller, ref, nums["t_end"], x0=op.x,
-                      Ts=nums["Ts"], **extra)
+                      Ts=nums["Ts"], **extra, **nums["step"])
     png = None
     if args.plot is not None:
         import matplotlib

@@ -21,7 +21,7 @@ def test_open_loop_replay_equals_the_python_loop(rig_example):
                         u=rig_example.u[:3000])
     fast = ident.replay_open_loop(short, p)
     slow = wb.simulate(wb.Plant(p), ident.VoltageReplay(short.u), 0.0, short.duration,
-                       x0=ident.initial_state(short, p))
+                       x0=ident.initial_state(short, p), nsub=wb.model.DEFAULT_NSUB)
     # the same compiled integrator in the same order: identical numbers
     assert_allclose(fast.y, slow.y, rtol=0, atol=0)
     assert_allclose(fast.pa, slow.pa, rtol=0, atol=0)
@@ -122,7 +122,7 @@ def wall_record():
     x0 = wb.operating_point(p, 0.0, model=WALL).x.copy()
     x0[0] = -0.1
     res = wb.simulate(wb.Plant(p, model=WALL), wb.IncrementalPID.table4(), wb.reference.pulse(),
-                      6.0, x0=x0)
+                      6.0, x0=x0, nsub=wb.model.DEFAULT_NSUB)      # the replay's integrator
     return ident.RigData.from_result(res), res, p
 
 

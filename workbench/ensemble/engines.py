@@ -45,7 +45,7 @@ import threading
 from .._checks import integer, show
 from .outputs import run_chunk
 
-__all__ = ["LOCAL", "ENGINES", "chunk_size", "execute", "default_workers", "DASK_TASK_S",
+__all__ = ["LOCAL", "ENGINES", "chunk_size", "execute", "per_run_chunk", "default_workers", "DASK_TASK_S",
            "Batches", "check_engine"]
 
 #: What ``engine="local"`` means (see ``python -m analysis bench``).
@@ -322,15 +322,22 @@ def _terminate(ex):
     ex.shutdown(wait=True, cancel_futures=True)
 
 
+def per_run_chunk(spec, indices, stop=None) -> list:
+    """:func:`~workbench.ensemble.outputs.run_chunk` with one :func:`workbench.simulate` per
+    run (no batch): the same rows, the way earlier versions computed them."""
+    return run_chunk(spec, indices, stop, batch=False)
+
+
 def execute(spec, sink, engine="local", workers=None, chunk=None, scheduler=None,
-            on_chunk=None) -> dict:
+            on_chunk=None, batch: bool = True) -> dict:
     """Run every run of `spec` on `engine`, handing each result to `sink` as it arrives;
     returns the engine's name, workers and chunk size.
 
     `on_chunk(n_done)` is called in this thread after each chunk (the progress bar); an
-    exception from it (a KeyboardInterrupt) cancels the ensemble like Ctrl-C does.
+    exception from it (a KeyboardInterrupt) cancels the ensemble like Ctrl-C does. `batch`
+    False computes each run with its own :func:`workbench.simulate` (the same frame).
     """
-    pool = _Pool(spec, engine, workers, scheduler)
+    pool = _Pool(spec, engine, workers, scheduler, task=run_chunk if batch else per_run_chunk)
     try:
         size = chunk_size(spec, pool.workers, pool.kind) if chunk is None else \
             integer("chunk_size", chunk, minimum=1)

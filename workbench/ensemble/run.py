@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import time
 
+from .._checks import flag
 from .engines import execute
 from .results import Collector, EnsembleResult, build_frame, build_traces, check_path, save
 from .spec import Specification
@@ -31,7 +32,7 @@ def _progress(progress, total):
 
 
 def run_ensemble(spec, *, engine="local", workers=None, chunk_size=None, scheduler=None,
-                 progress=None, out=None) -> EnsembleResult:
+                 progress=None, out=None, batch: bool = True) -> EnsembleResult:
     """Run every run of a specification and reduce each to its metrics.
 
     Parameters
@@ -58,6 +59,10 @@ def run_ensemble(spec, *, engine="local", workers=None, chunk_size=None, schedul
     out : str or path, optional
         Also write the frame there (``.csv`` or ``.parquet``, atomically) when every run is done;
         the destination is checked before any run.
+    batch : bool
+        Compute the compiled runs of each chunk in one compiled call
+        (:mod:`workbench.simulate.batch`; default). False: one :func:`workbench.simulate` per
+        run; the frame is the same bit for bit (what the benchmark compares).
 
     Returns
     -------
@@ -82,6 +87,7 @@ def run_ensemble(spec, *, engine="local", workers=None, chunk_size=None, schedul
     """
     if not isinstance(spec, Specification):
         raise TypeError(f"spec must be a Grid, MonteCarlo or Cases, got {type(spec).__name__}")
+    flag("batch", batch)
     if out is not None:
         from .._io import probe_destination
         check_path(out)
@@ -90,7 +96,8 @@ def run_ensemble(spec, *, engine="local", workers=None, chunk_size=None, schedul
     t0 = time.perf_counter()
     coll = Collector(spec)
     try:
-        info = execute(spec, coll.add, engine, workers, chunk_size, scheduler, update)
+        info = execute(spec, coll.add, engine, workers, chunk_size, scheduler, update,
+                       batch=batch)
     finally:
         close()
     info["seconds"] = time.perf_counter() - t0

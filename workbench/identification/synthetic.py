@@ -13,7 +13,7 @@ from .._io import atomic_write_text
 from ..controllers import IncrementalPID
 from ..model.operating import operating_point
 from ..params import ServoParams
-from ..model.plant import Plant
+from ..model.plant import DEFAULT_NSUB, Plant
 from ..simulate import simulate
 from .rigdata import RigData, load_rig_csv
 
@@ -89,7 +89,7 @@ def synthetic_rig_data(params: ServoParams, reference=None, t_end: float = 20.0,
     x0 = op.x.copy()
     x0[0] = y0
     res = simulate(Plant(params), controller, reference, t_end, x0=x0, Ts=Ts, u0=op.u,
-                   sensors=sensors)
+                   sensors=sensors, nsub=DEFAULT_NSUB)     # the replay's integrator (replay.py)
     u = res.u if u_lsb == 0 else np.round(res.u / u_lsb) * u_lsb
     pa = pb = ps = None
     if pressures:
