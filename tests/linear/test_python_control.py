@@ -6,10 +6,12 @@ trap may be gone and the documentation (workbench.linear, README, notebook 5) ne
 """
 from __future__ import annotations
 
+import cmath
 import math
 import warnings
 
 import control as ct
+import mpmath as mp
 import numpy as np
 import pytest
 import sympy as sp
@@ -77,22 +79,83 @@ def test_loop_frd_is_the_state_space_response(lin_mid):
     assert_allclose(ours, G * C, rtol=1e-9 if not ct.slycot_check() else 1e-4)
 
 
-def test_trap_control_margin_on_the_state_space_loop_is_noise(lin_mid):
-    """The documented trap: python-control converts the state-space loop to a transfer
-    function first, warns that it falls back to 'frd' and returns noise (0.15 dB and 4.1 deg
-    with 0.10.2, against 54.0 dB and 89.7 deg)."""
+def _loop_response_40_digits(L, w):
+    """L(e^{j w Ts}) of the state space L at 40 significant digits (mpmath, no BLAS or LAPACK):
+    C (zI - A)^-1 B + D with the matrices as stored, so an evaluation independent of the
+    library's LU solves and of the kernel that runs them."""
+    with mp.workdps(40):
+        A, B, C = (mp.matrix(np.asarray(M, dtype=float).tolist()) for M in (L.A, L.B, L.C))
+        z = mp.exp(1j * mp.mpf(float(w)) * mp.mpf(float(L.dt)))
+        x = mp.lu_solve(z * mp.eye(A.rows) - A, B)
+        return complex((C * x)[0, 0] + float(np.asarray(L.D)[0, 0]))
+
+
+@pytest.mark.parametrize("preset", ["consistent", "paper"])
+@pytest.mark.parametrize("gains", [TABLE4, TABLE6])
+def test_library_margins_agree_with_a_40_digit_evaluation(preset, gains):
+    """What a user relies on: wb.linear.margins (python-control's margin on loop_frd) reads
+    the right margins. At its crossover frequencies the loop, evaluated at 40 digits from the
+    state space, has |L(w_gc)| = 1 and angle -180 deg at w_pc, and the margins are those of
+    that evaluation, on any BLAS kernel."""
+    lin = linear.linearize(wb.ServoParams.preset(preset), 0.0)
+    m = linear.margins(lin, gains, TS)
+    L = linear.loop_transfer(lin, gains, TS)
+    at_gc = _loop_response_40_digits(L, m.w_gc)
+    at_pc = _loop_response_40_digits(L, m.w_pc)
+    # python-control finds the crossings on the FRD's interpolating spline (smooth=True) by
+    # brentq: measured |L(w_gc)| = 1 within 2e-11 and PM within 1.4e-11 deg; at the phase
+    # crossover, on the lightly damped resonance of the paper preset, the phase is off
+    # -180 deg by 2.8e-5 deg and GM by 6e-5 dB. Tolerances: 100 times those, still far below
+    # the 0.1 dB / 0.1 deg the studies quote
+    assert abs(at_gc) == pytest.approx(1.0, rel=1e-9)
+    assert m.pm == pytest.approx(180.0 + math.degrees(cmath.phase(at_gc)), abs=1e-9)
+    assert abs(math.degrees(cmath.phase(-at_pc))) < 3e-3
+    assert m.gm_db == pytest.approx(-_db(abs(at_pc)), abs=6e-3)
+    # and the largest closed-loop pole is inside the unit circle
+    assert m.stable and m.max_pole < 1.0
+
+
+def test_trap_control_margin_on_the_state_space_loop_is_labelled_unreliable(lin_mid):
+    """The documented trap: ct.margin on the state-space loop converts it to a transfer
+    function, and python-control labels its own answer: it warns of "numerical inaccuracy"
+    and falls back to sampling the same rounded polynomials. What it then returns is noise
+    that depends on the machine's BLAS kernel (README: no number is quoted for it), so the
+    test asserts the label, never the numbers. The label is not an accident of rounding:
+    python-control warns when |num(z) num(1/z)| < 1e-4 |den(z) den(1/z)| (coefficient
+    norms), and this loop is ten orders of magnitude below that threshold."""
+    from control.margins import _poly_z_invz
+
     L = linear.loop_transfer(lin_mid, TABLE4, TS)
-    with pytest.warns(UserWarning, match="Falling back to 'frd' method"):
-        gm, pm, _, _ = ct.margin(L)
-    m = linear.margins(lin_mid, TABLE4, TS)
-    assert abs(_db(gm) - m.gm_db) > 10.0 or abs(pm - m.pm) > 10.0, \
-        "python-control now gets these margins right: update the trap notes"
+    with pytest.warns(UserWarning, match="chance of numerical inaccuracy in 'poly' method"):
+        ct.margin(L)
+    num, den, num_inv, den_inv, p_q, _ = _poly_z_invz(ct.tf(L))
+    ratio = (np.linalg.norm(np.polymul(num, num_inv)) /
+             np.linalg.norm(np.polymul(den, den_inv)))
+    # measured 1.6e-14 on every kernel (the gain is what makes the numerator small): 1e-10
+    # keeps four decades from the measured value and six from python-control's 1e-4
+    assert ratio < 1e-10
+
+
+def _monic(roots):
+    """Coefficients [1, c1, ..., cn] (mpmath) of prod (z - r) over `roots`."""
+    c = [mp.mpf(1)]
+    for r in (mp.mpc(complex(r)) for r in roots):
+        c = [a - r * b for a, b in zip(c + [0], [0] + c)]
+    return [mp.re(a) for a in c]
+
+
+def _roots(coeffs):
+    return np.array([complex(z) for z in mp.polyroots(coeffs, maxsteps=400, extraprec=400)])
 
 
 def test_trap_the_transfer_function_form_loses_the_poles_at_one(lin_mid):
     """The cause: the three poles within 3.5e-5 of z = 1 cannot be held by polynomial
-    coefficients in double precision. ct.tf(L) moves them by ~3e-5 and puts one out of the
-    unit circle; the eigenvalues of the state-space loop are right (two exactly at 1)."""
+    coefficients in double precision. The eigenvalues of the state-space loop are right (two
+    exactly at 1); but storing the denominator's coefficients in double precision is a
+    relative change of up to 2^-53 each, and every such change tried (20 seeded sign
+    patterns, roots found at 40 digits by mpmath, so no kernel enters) moves the poles near
+    1 by more than 1e-5 and puts one outside the unit circle. Whichever way a machine rounds
+    ct.tf(L), its poles near 1 are not the loop's."""
     L = linear.loop_transfer(lin_mid, TABLE4, TS)
     eig = np.linalg.eigvals(np.asarray(L.A))
     near = np.sort_complex(eig[np.abs(eig - 1) < 1e-4])
@@ -102,23 +165,52 @@ def test_trap_the_transfer_function_form_loses_the_poles_at_one(lin_mid):
     assert_allclose(np.sort(np.abs(near - 1))[:2], 0.0, atol=1e-7)
     assert_allclose(near.real.min(), math.exp(linear.structure(lin_mid).pressure_pole * TS),
                     rtol=1e-9)
-    roots = np.roots(np.asarray(ct.tf(L).den[0][0]))
-    near_tf = roots[np.abs(roots - 1) < 1e-3]
-    assert near_tf.size == 3
-    # moved by ~3e-5 (more than 1e-6 for sure), one of them out of the unit circle
-    err = max(np.min(np.abs(near - z)) for z in near_tf)
-    assert err > 1e-6, "the polynomial form now keeps the poles at 1: update the trap notes"
-    assert np.abs(near_tf).max() > 1.0 + 1e-6
+    rng = np.random.default_rng(19)
+    u = mp.mpf(2) ** -53                        # the unit roundoff of double precision
+    with mp.workdps(40):
+        den = _monic(eig)
+        for _ in range(20):
+            signs = rng.choice([-1, 1], size=len(den))
+            rounded = [den[0]] + [c + int(s) * u * abs(c) for c, s in zip(den[1:], signs[1:])]
+            z = _roots(rounded)
+            z_near = z[np.abs(z - 1) < 1e-3]
+            assert z_near.size == 3
+            moved = max(np.min(np.abs(near - zz)) for zz in z_near)
+            # measured 1.3e-5 to 6.0e-5 over these 20 patterns: the roots of a double root
+            # and a third one 3.5e-5 away move by ~sqrt(eps)-like amounts
+            assert moved > 1e-5
+            assert np.abs(z_near).max() > 1.0
 
 
-def test_trap_root_locus_map_misplaces_the_slow_poles(lin_mid):
-    """root_locus_map works on the polynomials too: at Kp = 8 it puts a closed-loop pole
-    outside the unit circle, while the loop is stable (closed_loop_poles)."""
-    L = linear.loop_transfer(lin_mid, TABLE4, TS)
-    z_rl = ct.root_locus_map(L, [1.0]).loci[0]
+def test_trap_root_locus_map_cannot_decide_stability(lin_mid):
+    """root_locus_map works on the polynomials too: at Kp = 8 its closed-loop poles are the
+    roots of the characteristic polynomial, whose largest root is 1.26e-6 inside the unit
+    circle (closed_loop_poles: the eigenvalues of the state-space closed loop). A change of
+    every coefficient by at most 2^-53 relative, what storing it in double precision does,
+    moves that root to 1 + 2.4e-5, outside: the polynomial form cannot tell this loop's
+    stability, and what root_locus_map returns (inside or outside, depending on the BLAS
+    kernel) is not to be relied on. The library's poles are the eigenvalues."""
     z = linear.closed_loop_poles(lin_mid, TABLE4, TS)
-    assert np.abs(z).max() < 1.0
-    assert np.abs(z_rl).max() > 1.0 + 1e-7
+    T = linear.closed_loop(lin_mid, TABLE4, TS)
+    assert_allclose(np.sort(np.abs(z)), np.sort(np.abs(np.linalg.eigvals(np.asarray(T.A)))),
+                    rtol=1e-14)
+    i = int(np.argmax(np.abs(z)))
+    # 1 - |z| = 1.2594e-6 (figures/frequency: 0.99999874); 1e-9: far above the eigenvalue
+    # rounding of a simple pole (~1e-15 between kernels), far below the distance
+    assert 1.0 - np.abs(z[i]) == pytest.approx(1.2594e-6, abs=1e-9)
+    u = mp.mpf(2) ** -53
+    with mp.workdps(40):
+        c = _monic(z)
+        n = len(c) - 1
+        zi = mp.mpc(complex(z[i]))
+        dp = mp.fprod(zi - mp.mpc(complex(r)) for j, r in enumerate(z) if j != i)
+        # the coefficient change of at most u relative that pushes the root outward: the sign
+        # of d(root)/d(c_k) = -zi^(n-k) / p'(zi)
+        worst = [c[0]] + [ck - u * abs(ck) * mp.sign(mp.re(zi ** (n - k) / dp))
+                          for k, ck in enumerate(c) if k > 0]
+        moved = _roots(worst)
+    # measured 1.0000238: a margin of 1e-5 on each side of it
+    assert np.abs(moved).max() > 1.0 + 1e-5
 
 
 # --------------------------------------------------------------------------- 2. names

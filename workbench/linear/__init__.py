@@ -30,21 +30,26 @@ series with the incremental PID of Eq. 38 (:func:`pid_tf`, realized as :func:`pi
 All loop computations use state-space realizations: the loop has three poles within 3.5e-5
 of z = 1 at Ts = 1 ms (both integrators exactly at 1, and the pressure pole), and no
 transfer function in double precision represents it there: rounding its polynomial
-coefficients alone moves those poles by ~3e-5, one of them out of the unit circle. Checked
-with python-control 0.10.2, whose ``margin``/``stability_margins`` and ``root_locus_map``
-convert a state space to that form first: for the Table 4 loop ``control.margin`` returns
-GM = +0.15 dB and PM = 4.1 deg instead of 54.0 dB and 89.7 deg (it warns that it falls back
-to its ``'frd'`` method, which samples the same rounded polynomials), and ``root_locus_map``
-puts a closed-loop pole at z = 1.000007 instead of 0.9999987. The margins (:func:`margins`)
-come from ``control.stability_margins`` applied to :func:`loop_frd`, the loop's frequency
-response computed from the state space; the poles are eigenvalues of the state-space loop.
+coefficients alone (2^-53 relative each) moves those poles by more than 1e-5, one of them
+out of the unit circle. python-control 0.10.2's ``margin``/``stability_margins`` and
+``root_locus_map`` convert a state space to that form first, so what they return for these
+loops is noise that changes with the BLAS kernel the CPU selects: for the Table 4 loop
+``control.margin`` warns ("chance of numerical inaccuracy") and falls back to its ``'frd'``
+method, which samples the same rounded polynomials, and its margins have nothing to do with
+the right 54.0 dB and 89.7 deg (on some machines the gain margin comes out near 0 dB, on
+others the phase margin near 0 deg); ``root_locus_map`` puts the largest closed-loop pole
+inside or outside the unit circle depending on the machine, against 0.9999987. The margins
+(:func:`margins`) come from ``control.stability_margins`` applied to :func:`loop_frd`, the
+loop's frequency response computed from the state space; the poles are eigenvalues of the
+state-space loop.
 
 python-control traps
 --------------------
 What python-control's own functions do with these systems (0.10.2), and what to use:
 
-* ``control.margin(loop_transfer(...))``: noise (above). Use :func:`margins`, or
-  ``control.margin(loop_frd(...))``, which gives the same right numbers.
+* ``control.margin(loop_transfer(...))``: noise that depends on the machine (above), with
+  python-control's warning. Use :func:`margins`, or ``control.margin(loop_frd(...))``,
+  which gives the same right numbers on every machine.
 * ``control.dcgain(lin)`` is ``inf``: the plant has an exact integrator (:func:`linearize`
   zeroes the entries that vanish at rest by the model's structure; before, their ~1e-10
   rounding residue made it +/-5e15 with a random sign). The finite gain is

@@ -150,17 +150,17 @@ def loop_transfer(lin, pid, Ts: float = 1e-3):
        and no transfer function in double precision represents this loop: it has three
        poles within 3.5e-5 of z = 1 (the plant integrator and the PID's, exactly at 1, and
        the slow pressure pole, z = 0.999965 at Ts = 1 ms). Rounding the coefficients of the
-       denominator to double precision, even exactly, moves these three roots by ~3e-5, one
-       of them out of the unit circle, while the gain crossover is at |z - 1| = w_gc Ts =
-       1.7e-4: the polynomial response is off by ~2 % there and by 90-100 % below
-       0.01 rad/s. ``stability_margins`` warns that it falls back to its ``'frd'`` method,
-       but it samples that same polynomial form and finds crossings in the noise: for the
-       Table 4 loop at mid-stroke (consistent preset) python-control 0.10.2 returns
-       GM = +0.15 dB, PM = 4.1 deg (other noise after any change in the last bits of the
-       matrices: -0.04 dB and 0.4 deg before :func:`linearize` made its structural zeros
-       exact; 4.2 dB and 5.3 deg with slycot installed), and ``root_locus_map`` puts a
-       closed-loop pole at z = 1.000007, outside the unit circle;
-       the right values are 54.0 dB, 89.7 deg and a largest pole of 0.9999987. No other
+       denominator to double precision, even exactly, moves these three roots by more than
+       1e-5, one of them out of the unit circle, while the gain crossover is at |z - 1| =
+       w_gc Ts = 1.7e-4. ``stability_margins`` warns that it falls back to its ``'frd'``
+       method ("chance of numerical inaccuracy"), but it samples that same polynomial form
+       and finds crossings in the noise: what it returns for the Table 4 loop at mid-stroke
+       (consistent preset) depends on the last bits of the polynomial, and so on the BLAS
+       kernel the CPU selects, on slycot and on any change in the last bits of the
+       matrices (on some machines the gain margin comes out near 0 dB, on others the phase
+       margin near 0 deg); ``root_locus_map`` puts the largest closed-loop pole inside or
+       outside the unit circle depending on the machine. The right values are 54.0 dB,
+       89.7 deg and a largest pole of 0.9999987. No other
        realization helps: the loss is in the polynomial form. ``control.minreal`` removes
        a mode only at tolerances that change the loop, and then gets some cases right by
        chance. Use :func:`margins`, or python-control's own ``control.margin`` /
@@ -434,8 +434,9 @@ def margins(lin, pid, Ts: float = 1e-3, omega=None) -> LoopMargins:
     ``control.stability_margins`` is applied to :func:`loop_frd`, the frequency response of
     the state-space loop on a dense grid, not to the loop itself: python-control would first
     convert it to a transfer function, which loses the digits near z = 1 (see
-    :func:`loop_transfer`; ``control.margin(loop_transfer(...))`` returns noise, with a
-    warning that it falls back to its ``'frd'`` method, still on the rounded polynomials).
+    :func:`loop_transfer`; ``control.margin(loop_transfer(...))`` returns noise that depends on
+    the machine, with a warning that it falls back to its ``'frd'`` method, still on the
+    rounded polynomials).
 
     Parameters
     ----------
