@@ -1,8 +1,47 @@
-"""Shared machinery of the figure studies: deterministic, atomic output into figures/<set>/."""
+"""Shared machinery of the figure studies: deterministic, atomic output into figures/<set>/.
+
+Numbers: one formatting rule
+----------------------------
+A figure set is rebuilt byte for byte on any machine only if every number it writes carries
+the digits it deserves and no more. Simulated quantities do not depend on the machine (the
+designs that drive them are rounded in the library, :mod:`workbench._precision`), but what
+comes out of LAPACK does, in its last digits: OpenBLAS picks its kernel by CPU
+(``OPENBLAS_CORETYPE``), and the kernels sum in different orders. So every float a study
+writes (JSON, CSV, the index's key numbers) is rounded by its kind:
+
+* **value** (the default, :data:`VALUE_DIGITS` = 9 significant digits): simulated quantities,
+  and the results of small well-conditioned linear algebra (margins, crossover frequencies,
+  pole magnitudes; measured within 1e-15 relative between kernels). FigureSet's writers apply
+  it to every float, so a study only names the kinds below.
+* **poles** (:func:`poles`): eigenvalues of a model, to :data:`POLE_RESOLUTION` = 1e-9 of the
+  model's largest pole magnitude, absolute. An eigenvalue is computed to about eps ||A||, so a
+  slow pole beside fast ones has fewer good digits than its size suggests (the 0.03 1/s
+  pressure pole beside the 720 rad/s line modes: 1e-12 relative between kernels).
+* **located** (:data:`LOCATED_DIGITS` = 3 significant digits): a number an iteration locates
+  where the function it reads barely moves, so that rounding in that function moves the
+  answer: the frequency of a flat minimum (the stability margin's, by scipy's
+  ``minimize_scalar``: 4e-8 relative between kernels), an edge of a stable gain range where
+  a pole near z = 1 crosses the unit circle slowly (3e-5 relative).
+* **std** (:data:`STD_DIGITS` = 2 significant digits): a fitted parameter's standard
+  deviation and what is made from it. It is itself an estimate, good to about 10 % from a
+  record's few dozen windows, and its last digits follow the optimiser's path (4e-6 relative
+  between kernels). The fitted values are rounded in the library (below their std).
+* **residual** (:func:`upper_decade`): the disagreement of two computations of the same
+  number that is rounding itself: its decade, rounded up (1.7e-14 and 4.6e-14 both read
+  1e-13, "agree within 1e-13").
+* **plotted** (:data:`PLOT_DIGITS` = 6 significant digits): curves from LAPACK that are drawn,
+  rounded before drawing (a figure resolves ~1e-4 of an axis), so the PNG keeps its bytes.
+
+Prose and ``require()`` checks use the unrounded numbers; rounding happens where a number is
+written. A value that lies within its kernel spread of a rounding boundary can still round
+both ways (the chance is the spread over the rounding step: ~1e-6 for a value, less for the
+others); ``tests/test_precision.py`` builds the pieces under two kernels and compares them.
+"""
 from __future__ import annotations
 
 import io
 import json
+import math
 import warnings
 from pathlib import Path
 
@@ -14,8 +53,12 @@ import numpy as np  # noqa: E402
 
 from workbench import plotting  # noqa: E402
 from workbench._io import atomic_write_bytes, atomic_write_text  # noqa: E402
+from workbench._precision import significant  # noqa: E402
 
-__all__ = ["FIGURES", "FORMATS", "FigureSet", "FigureLayoutWarning", "plt", "SIZES"]
+__all__ = ["FIGURES", "FORMATS", "FigureSet", "FigureLayoutWarning", "plt", "SIZES",
+           "VALUE_DIGITS", "LOCATED_DIGITS", "STD_DIGITS", "PLOT_DIGITS", "POLE_RESOLUTION",
+           "rounded",
+           "poles", "upper_decade"]
 
 #: Root of the generated figure sets.
 FIGURES = Path(__file__).resolve().parent.parent / "figures"
@@ -26,6 +69,59 @@ SIZES = plotting.SIZES
 #: Decimation of full-length 40 s traces in the studies' panels (every 10th sample: 10 ms is
 #: far below what a panel resolves; zooms use every sample).
 DECIMATE = 10
+
+
+#: The formatting rule (module notes): significant digits of a written value, of a number
+#: located by an iteration, of a standard deviation, of LAPACK curves before drawing; poles'
+#: absolute resolution as a fraction of their model's largest pole magnitude.
+VALUE_DIGITS, LOCATED_DIGITS, STD_DIGITS, PLOT_DIGITS = 9, 3, 2, 6
+POLE_RESOLUTION = 1e-9
+
+
+def rounded(x, digits: int = VALUE_DIGITS):
+    """`x` rounded to `digits` significant digits: a float, a numpy array (returned as a
+    float array of its shape; complex parts rounded apart), or dicts and lists of them."""
+    if isinstance(x, dict):
+        return {k: rounded(v, digits) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return type(x)(rounded(v, digits) for v in x)
+    if isinstance(x, np.ndarray):
+        if np.iscomplexobj(x):
+            return rounded(x.real, digits) + 1j * rounded(x.imag, digits)
+        return np.array(significant(x.astype(float), digits), dtype=float).reshape(x.shape)
+    if isinstance(x, (bool, np.bool_, int, np.integer)) or x is None:
+        return x
+    if isinstance(x, (complex, np.complexfloating)):
+        return complex(significant(x.real, digits), significant(x.imag, digits))
+    return significant(float(x), digits)
+
+
+def poles(z, scale: float | None = None) -> np.ndarray:
+    """Eigenvalues `z` rounded to :data:`POLE_RESOLUTION` x `scale` (default: their largest
+    magnitude), real and imaginary parts apart (the **poles** kind of the module notes)."""
+    z = np.asarray(z, dtype=complex)
+    scale = float(np.abs(z).max()) if scale is None and z.size else scale
+    if not scale:
+        return z
+    step = 10.0 ** math.floor(math.log10(POLE_RESOLUTION * scale))
+    return np.round(z.real / step) * step + 1j * (np.round(z.imag / step) * step)
+
+
+def upper_decade(x: float) -> float:
+    """The decade at or above abs(x) (0 stays 0): how a rounding residue is written."""
+    x = abs(float(x))
+    return 0.0 if x == 0.0 else float(f"1e{math.ceil(math.log10(x) - 1e-9)}")
+
+
+#: The sample times [s] the pulse runs' end errors are read at: the last sample before each
+#: edge after the first (12, 22, 32 s) and the end of the 40 s run.
+END_TIMES = (11.999, 21.999, 31.999, 40.0)
+
+
+def end_errors(res) -> list:
+    """The error r - y [m] of a pulse run at :data:`END_TIMES` (the ends of the half
+    periods)."""
+    return [float(res.e[int(round(t / (res.t[1] - res.t[0])))]) for t in END_TIMES]
 
 
 def thin(x) -> np.ndarray:
@@ -62,8 +158,8 @@ def _jsonable(obj):
         return [_jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
         return _jsonable(obj.tolist())
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if np.isfinite(obj) else None     # strict JSON has no NaN/inf
+    if isinstance(obj, (float, np.floating)):             # strict JSON has no NaN/inf
+        return significant(float(obj), VALUE_DIGITS) if np.isfinite(obj) else None
     if isinstance(obj, (np.integer,)):
         return int(obj)
     if isinstance(obj, np.bool_):
@@ -118,12 +214,12 @@ class FigureSet:
         for line in header.splitlines():
             buf.write(f"# {line}\n")
         buf.write(",".join(names) + "\n")
-        np.savetxt(buf, data, delimiter=",", fmt="%.9g")
+        np.savetxt(buf, data, delimiter=",", fmt=f"%.{VALUE_DIGITS}g")
         path = self.dir / f"{stem}.csv"
         atomic_write_text(path, buf.getvalue())
         return path
 
-    def rows_csv(self, name: str, rows, header: str = "", digits: int = 9) -> Path:
+    def rows_csv(self, name: str, rows, header: str = "", digits: int = VALUE_DIGITS) -> Path:
         """Write a table of rows (dicts of numbers and strings) as CSV: the columns are every
         key in first-seen order, a missing value is empty, floats get `digits` significant
         digits; `header` becomes ``#`` lines."""

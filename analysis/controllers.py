@@ -47,6 +47,7 @@ from ._controllers_runs import (BAND, COLORS, GAIN_DT, GREY, LABELS, NOISE_SEED,
                                 T_LONG, TS, VARIANTS, WINDOW, Y_GRID, _long_runs,
                                 _md_table, _noise_rows, _pulse_rows, _robust_rows, _run_all,
                                 _sine_rows)
+from ._common import rounded, upper_decade
 from ._controllers_text import _headline, _pulse_facts, _robust_text, _sine_facts, _verdict
 
 TITLE = "PID against the RBF-tuned PID on the nonlinear model (the paper's Figs. 22-26)"
@@ -97,7 +98,11 @@ def build(fs) -> None:
                                                           GAIN_DT, Y_GRID),
                      "sine": linear.frozen_gain_margins(allruns[p]["sine"]["rbf6"], models,
                                                          GAIN_DT, Y_GRID)}
-        checks[p] = linear.check_frozen(allruns[p]["sine"]["rbf6"], models)
+        c = linear.check_frozen(allruns[p]["sine"]["rbf6"], models)
+        # two interpolations of the same margins: 2 digits; the pole magnitudes agree to
+        # rounding, written as its decade (the residual kind of analysis._common)
+        checks[p] = dict(pm_deg=rounded(c["pm_deg"], 2), gm_rel=rounded(c["gm_rel"], 2),
+                         rho_abs=upper_decade(c["rho_abs"]))
         long[p] = _long_runs(wb.ServoParams.preset(p), models)
         pid_refs[p] = {"pulse": linear.margins(lin0, wb.IncrementalPID.table4()),
                        "sine": linear.margins(lin0, wb.IncrementalPID.table6())}
@@ -227,5 +232,5 @@ def build(fs) -> None:
         "`workbench.linear.margins` / `closed_loop_poles` at 3 samples (start, middle, end) of "
         "the sine run to: "
         + "; ".join(f"{p}: phase margin {c['pm_deg']:.2g} deg, gain margin {100 * c['gm_rel']:.2g} "
-                    f"%, pole magnitude {c['rho_abs']:.1g}" for p, c in checks.items()))
+                    f"%, pole magnitude within {c['rho_abs']:.0e}" for p, c in checks.items()))
     fs.text("metrics.md", "\n\n".join(["# Metrics", md_pulse, md_sine, md_robust, md_noise]) + "\n")

@@ -45,7 +45,7 @@ from workbench.design.benchmark import TARGETS as DESIGN_TARGETS
 from workbench.model.valve import U_MAX, U_MIN
 from workbench.plotting import PALETTE
 
-from ._common import SIZES, plt
+from ._common import LOCATED_DIGITS, SIZES, plt, rounded
 
 TITLE = ("Ensembles: the paper's and the designed controllers across the spread of a rig, and "
          "the PID's gain plane")
@@ -137,14 +137,16 @@ TARGET_NAMES = (f"within {TARGETS['band'] * 1e3:g} mm from {TARGETS['within']:g}
                 "no end stop", "all targets")
 OUTPUTS = Outputs(bands=(1e-3, TARGETS["band"]))
 #: The gain map: Kp [V/m] and Ki [V/m per sample], log-spaced.
-MAP_KP = np.geomspace(1.0, 1e4, 16)
-MAP_KI = np.concatenate([[0.0], np.geomspace(1e-6, 1e-1, 9)])
+# grid values to 6 significant digits: numpy's power differs in its last bit between CPUs
+# (its AVX-512 code), and a grid value is a choice, not a result
+MAP_KP = rounded(np.geomspace(1.0, 1e4, 16), 6)
+MAP_KI = rounded(np.concatenate([[0.0], np.geomspace(1e-6, 1e-1, 9)]), 6)
 MAP_KD = 1e-4
 #: Length of the full-open travels of the valve limit [s].
 VALVE_T_END = 1.5
 #: A quick build (fs.quick): draws, designed draws, run length [s], map size.
 QUICK = dict(n=8, n_design=4, why="a quick build, to check the build", t_end=14.0,
-             map_kp=np.geomspace(1.0, 1e4, 3), map_ki=np.array([0.0, 1e-5, 1e-2]))
+             map_kp=rounded(np.geomspace(1.0, 1e4, 3), 6), map_ki=np.array([0.0, 1e-5, 1e-2]))
 
 
 def valve_up():
@@ -519,7 +521,11 @@ def build(fs) -> None:
         wb.ensemble.save(df[keep], fs.dir / f"mc_{key}.csv")
     wb.ensemble.save(gmap.frame[["run", "kp", "ki", "iae_m_s", "t_band_1mm_max_s",
                                  "endstop_time_s", "status", "message"]], fs.dir / "gain_map.csv")
-    fs.csv("stability_boundary", {"ki": cfg["map_ki"], "kp_lo": boundary[:, 0],
+    # the lower edge is where a pole near z = 1 crosses the unit circle so slowly that its
+    # magnitude's rounding moves the edge by ~3e-5 relative: the located kind of
+    # analysis._common; the upper edge is a fast crossing, a value
+    fs.csv("stability_boundary", {"ki": cfg["map_ki"],
+                                  "kp_lo": rounded(boundary[:, 0], LOCATED_DIGITS),
                                   "kp_hi": boundary[:, 1]},
            header=f"linear loop at mid-stroke (consistent preset), Kd = {MAP_KD:g}: stable for "
                   "kp_lo < Kp < kp_hi [V/m]; Ki [V/m per sample]")

@@ -21,7 +21,7 @@ from workbench import plotting
 from workbench.model.valve import U_CENTRE
 from workbench.plotting import PALETTE
 
-from ._common import SIZES, plt
+from ._common import LOCATED_DIGITS, PLOT_DIGITS, SIZES, plt, poles, rounded
 
 __all__ = ["TITLE", "build", "margins_rows"]
 
@@ -315,6 +315,9 @@ def _nyquist(fs):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
             resp = ct.nyquist_response(Lz, indent_radius=1e-2, warn_encirclements=False)
+        # the contour near the poles at z = 1 is ill-conditioned: the drawn curves are rounded
+        # (the plotted kind of analysis._common), so the PNG is the same on every BLAS kernel
+        resp.response = rounded(np.asarray(resp.response), PLOT_DIGITS)
         z_cl = linear.closed_loop_poles(lin, gains, TS)
         unstable_cl = int(np.sum(np.abs(z_cl) >= 1))
         counts[gname] = (resp.count, unstable_cl)
@@ -323,9 +326,10 @@ def _nyquist(fs):
         if axes[0].get_legend() is not None:      # python-control's own: the figure has one
             axes[0].get_legend().remove()
         fr = ct.frequency_response(Lz, W_LOOP)
-        Lc = fr.complex
+        Lc = rounded(fr.complex, PLOT_DIGITS)
         m = _margins("consistent", 0.0, gname)
-        Lgc = ct.frequency_response(Lz, [m.w_gc]).complex.ravel()[0]
+        Lgc = rounded(complex(ct.frequency_response(Lz, [m.w_gc]).complex.ravel()[0]),
+                      PLOT_DIGITS)
         axes[1].plot(Lc.real, Lc.imag, color=f"C{k}")
         axes[1].plot([-1, 0, Lgc.real], [0, 0, Lgc.imag], "o-", color=f"C{k}", lw=1.0, ms=5,
                      mec="k", mew=0.5,
@@ -445,31 +449,48 @@ def _kink(fs):
     return out
 
 
-def build(fs) -> None:
-    """Build the frequency-analysis figure set into ``fs``."""
-    _MARGINS.clear()
-    # structure at mid-stroke
+def write_structure(fs) -> dict:
+    """The plant's structure at mid-stroke, both presets, into ``structure.json``; returns
+    it. Poles and zeros by the poles kind of analysis._common (1e-9 of the largest)."""
     structure = {}
     for preset in PRESETS:
-        p = _p(preset)
-        st = linear.structure(linear.linearize(p, 0.0))
+        st = linear.structure(linear.linearize(_p(preset), 0.0))
+        scale = float(np.abs(st.poles).max())
+        pz = {k: poles(np.atleast_1d(v), scale) for k, v in (
+            ("poles", st.poles), ("zeros", st.zeros), ("pressure_pole", st.pressure_pole),
+            ("pressure_zero", st.pressure_zero))}
         structure[preset] = dict(omega_n=st.omega_n, omega_n_estimate=st.omega_n_estimate,
                                  omega_n_error=st.omega_n_error, zeta=st.zeta,
                                  velocity_gain=st.velocity_gain,
-                                 pressure_pole=st.pressure_pole, pressure_zero=st.pressure_zero,
-                                 poles=[[z.real, z.imag] for z in st.poles],
-                                 zeros=[[z.real, z.imag] for z in st.zeros])
+                                 pressure_pole=pz["pressure_pole"][0].real,
+                                 pressure_zero=pz["pressure_zero"][0].real,
+                                 poles=[[z.real, z.imag] for z in pz["poles"]],
+                                 zeros=[[z.real, z.imag] for z in pz["zeros"]])
     fs.json("structure", structure)
+    return structure
 
-    rows = margins_rows()
+
+def write_margins(fs, rows) -> None:
+    """The rows of :func:`margins_rows` into ``margins.csv``."""
     cols = {k: [r[k] for r in rows] for k in ("kp", "ki", "kd", "y0", "gm", "gm_db", "w_pc",
                                                "pm", "w_gc", "sm", "w_sm", "max_pole",
                                                "kp_max")}
     cols = {"paper_preset": [1.0 if r["preset"] == "paper" else 0.0 for r in rows], **cols}
+    # the frequency of the flat minimum of |1 + L| (scipy's minimize_scalar inside
+    # python-control) is located, not computed: the located kind of analysis._common
+    cols["w_sm"] = rounded(np.array(cols["w_sm"]), LOCATED_DIGITS)
     fs.csv("margins", cols, header="Margins of L(z) = G(z) C(z), Ts = 1 ms, forward side at rest\n"
            "paper_preset: 0 consistent, 1 paper; kp, ki, kd [V/m]; y0 [m]; gm [-], gm_db [dB]; "
            "w_pc, w_gc, w_sm [rad/s]; pm [deg]; sm [-]; max_pole = largest closed-loop |z| [-];\n"
            "kp_max [V/m] = upper edge of the stable Kp range (Ki, Kd held; lower edge 0)")
+
+
+def build(fs) -> None:
+    """Build the frequency-analysis figure set into ``fs``."""
+    _MARGINS.clear()
+    structure = write_structure(fs)
+    rows = margins_rows()
+    write_margins(fs, rows)
     table_md = _markdown_table(rows)
 
     _plant_bode(fs)

@@ -34,16 +34,14 @@ from workbench.model.friction_lugre import lugre_nsub
 from workbench.options import ModelOptions
 from workbench.plotting import PALETTE
 
-from ._common import SIZES, md_table as _md, plt, require, thin
+from ._common import SIZES, end_errors, md_table as _md, plt, poles, require, thin
 
 TITLE = "Beyond the paper's model: each model option on the pulse runs, the linear plant, " \
     "friction, valve centre and the rig metric"
 
 T_END = 40.0
-#: Pulse edges [s] and the sample times the end errors are read at (the last sample before
-#: each edge after the first, and the end of the run).
+#: Pulse edges [s] (the end errors are read at _common.END_TIMES).
 EDGES = (2.0, 12.0, 22.0, 32.0)
-END_TIMES = (11.999, 21.999, 31.999, 40.0)
 #: The edge shown in the cascade's zoom [s].
 ZOOM_EDGE = 22.0
 #: The models compared, by key: the base, each extension alone, and all of them.
@@ -172,9 +170,18 @@ def static_friction(params, options, speeds, pressure: float | None = None) -> n
     return np.array(out)
 
 
-def end_errors(res) -> list:
-    """The error r - y [m] at :data:`END_TIMES` (the ends of the half periods)."""
-    return [float(res.e[int(round(t / (res.t[1] - res.t[0])))]) for t in END_TIMES]
+def _modes_json(modes) -> list:
+    """The modes of one model as written: poles and natural frequencies to 1e-9 of the
+    model's largest pole magnitude (the poles kind of analysis._common), zeta from those."""
+    scale = float(max(np.abs(m.poles).max() for m in modes))
+    out = []
+    for m in modes:
+        z = poles(m.poles, scale)
+        wn = float(poles([m.omega_n], scale)[0].real)
+        zeta = float(-z[0].real / abs(z[0])) if abs(z[0]) else m.zeta      # nan at 0
+        out.append(dict(kind=m.kind, omega_n=wn, zeta=zeta,
+                        poles=[[p.real, p.imag] for p in z]))
+    return out
 
 
 def bode(lin, omega) -> tuple:
@@ -600,9 +607,7 @@ def build(fs) -> None:
                              cascade_stays_005mm=r["cas_stays"], cascade_end_error_m=r["cas_end"],
                              cascade_rise_s=r["cas_rise"], cascade_touches_stop=r["cas_stop"],
                              model=VARIANTS[k].as_dict()) for k, r in rows.items()})
-    fs.json("modes", {k: [dict(kind=m.kind, omega_n=m.omega_n, zeta=m.zeta,
-                               poles=[[z.real, z.imag] for z in m.poles]) for m in d["modes"]]
-                      for k, d in lins.items()})
+    fs.json("modes", {k: _modes_json(d["modes"]) for k, d in lins.items()})
     fs.json("replay_metric", rep)
     mags = {k: bode(d["lin"], omega[::20])[0] for k, d in lins.items()}
     fs.csv("bode_magnitude", {"omega_rad_s": omega[::20],

@@ -22,7 +22,7 @@ import workbench.identification as ident
 from workbench import plotting
 from workbench.plotting import PALETTE
 
-from ._common import SIZES, plt
+from ._common import STD_DIGITS, SIZES, plt, rounded
 
 ORANGE, GREEN, PURPLE = PALETTE[1], PALETTE[2], PALETTE[4]
 GREY = PALETTE[7]
@@ -31,6 +31,11 @@ TITLE = "Validation: calibration of C (bisection) and least squares against a sy
 SEEDS = (11, 12)        # extra noise realisations for the least-squares spread
 FIT_NAMES = ("C", "mass", "Fdf")
 
+
+
+def _std(x) -> float:
+    """A fit's standard deviation (or a number made from it) as written: STD_DIGITS."""
+    return rounded(float(x), STD_DIGITS)
 
 def _pct(x, truth):
     return 100.0 * (x / truth - 1.0)
@@ -137,9 +142,10 @@ def build(fs) -> None:
                               "bracket width per step for both methods")
 
     # ---------------------------------------------------------------- least squares, seeds
+    # a standard deviation has STD_DIGITS (analysis._common)
     rows = [dict(seed=ident.EXAMPLE_SETTINGS["seed"], **{f"{n}": fit.values[n] for n in FIT_NAMES},
-                 **{f"{n}_std": fit.std[n] for n in FIT_NAMES},
-                 **{f"{n}_std_ar1": fit.std_ar1[n] for n in FIT_NAMES},
+                 **{f"{n}_std": _std(fit.std[n]) for n in FIT_NAMES},
+                 **{f"{n}_std_ar1": _std(fit.std_ar1[n]) for n in FIT_NAMES},
                  C_bisection=bis.value)]
     for seed in SEEDS:
         d = ident.synthetic_rig_data(truth, t_end=ident.EXAMPLE_SETTINGS["t_end"],
@@ -147,8 +153,8 @@ def build(fs) -> None:
         f = ident.fit_parameters(d, FIT_NAMES)
         b = ident.bisect(d, "C", (0.3, 1.0))
         rows.append(dict(seed=seed, **{n: f.values[n] for n in FIT_NAMES},
-                         **{f"{n}_std": f.std[n] for n in FIT_NAMES},
-                         **{f"{n}_std_ar1": f.std_ar1[n] for n in FIT_NAMES},
+                         **{f"{n}_std": _std(f.std[n]) for n in FIT_NAMES},
+                         **{f"{n}_std_ar1": _std(f.std_ar1[n]) for n in FIT_NAMES},
                          C_bisection=b.value))
     cols = {k: [r[k] for r in rows] for k in rows[0]}
     # the same truth without any noise: what the optimiser itself leaves
@@ -196,9 +202,9 @@ def build(fs) -> None:
                                                         ident.EXAMPLE_TRUTH[n]))),
                       max_abs_error_pct=float(np.max(np.abs(_pct(np.array(cols[n]),
                                                                  ident.EXAMPLE_TRUTH[n])))),
-                      median_std_ar1_pct=float(np.median(100 * np.array(cols[f"{n}_std_ar1"])
-                                                         / ident.EXAMPLE_TRUTH[n])),
-                      rms_error_over_std_ar1=float(np.sqrt(np.mean(
+                      median_std_ar1_pct=_std(np.median(100 * np.array(cols[f"{n}_std_ar1"])
+                                                        / ident.EXAMPLE_TRUTH[n])),
+                      rms_error_over_std_ar1=_std(np.sqrt(np.mean(
                           ((np.array(cols[n]) - ident.EXAMPLE_TRUTH[n])
                            / np.array(cols[f"{n}_std_ar1"])) ** 2))))
               for n in FIT_NAMES}
@@ -208,7 +214,8 @@ def build(fs) -> None:
                                    error_pct=_pct(bis.value, 0.58)),
         bisection_signed=dict(C=sgn.value, replays=sgn.nfev, steps=sgn.iterations,
                               error_pct=_pct(sgn.value, 0.58)),
-        least_squares={n: dict(value=fit.values[n], std=fit.std[n], std_ar1=fit.std_ar1[n],
+        least_squares={n: dict(value=fit.values[n], std=_std(fit.std[n]),
+                               std_ar1=_std(fit.std_ar1[n]),
                                error_pct=_pct(fit.values[n], ident.EXAMPLE_TRUTH[n]))
                        for n in FIT_NAMES},
         least_squares_seeds=spread,

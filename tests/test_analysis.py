@@ -239,7 +239,8 @@ def test_model_set_bode_and_end_errors():
     import numpy as np
 
     import workbench as wb
-    from analysis.model import END_TIMES, bode, end_errors
+    from analysis._common import END_TIMES, end_errors
+    from analysis.model import bode
     lin = wb.linearize(wb.ServoParams.consistent(), 0.0, model={"spool": True})
     w = np.array([1.0, 100.0, 1000.0])
     mag, _ = bode(lin, w)

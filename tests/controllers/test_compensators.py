@@ -66,6 +66,36 @@ def test_kalman_gain_is_the_limit_of_the_filter_iteration():
     assert_allclose(kalman_gain(Ts, q, r), K.ravel(), rtol=1e-9)
 
 
+def _riccati_limit_50_digits(Ts, q, r):
+    """The steady-state gain of the same filter, by its Riccati recursion at 50 digits
+    (mpmath: no BLAS, no LAPACK), run until P stops changing in its 45th digit."""
+    import mpmath as mp
+
+    with mp.workdps(50):
+        Ts, q, r = mp.mpf(Ts), mp.mpf(q), mp.mpf(r)
+        F = mp.matrix([[1, Ts], [0, 1]])
+        G = mp.matrix([[Ts * Ts / 2], [Ts]])
+        Q = G * G.T * q * q
+        P = mp.eye(2) * r * r
+        for _ in range(100000):
+            K = mp.matrix([[P[0, 0]], [P[1, 0]]]) / (P[0, 0] + r * r)
+            new = F * (P - K * mp.matrix([[P[0, 0], P[0, 1]]])) * F.T + Q
+            done = mp.norm(new - P) < mp.mpf(10) ** -45 * mp.norm(P)
+            P = new
+            if done:
+                break
+        return float(P[0, 0] / (P[0, 0] + r * r)), float(P[1, 0] / (P[0, 0] + r * r))
+
+
+@pytest.mark.parametrize("Ts, q, r", [(1e-3, 2.0, 5.3e-6), (1e-2, 2.0, 5e-6),
+                                      (1e-4, 1.0, 1e-5)])
+def test_kalman_gain_is_exact_and_needs_no_lapack(Ts, q, r):
+    """The closed form (Kalata's tracking index) is the filter's steady state to the last
+    bits, with no LAPACK call, so the observer's gain is the same on every BLAS kernel."""
+    # 4e-16: two units in the last place of the closed form's few operations
+    assert_allclose(kalman_gain(Ts, q, r), _riccati_limit_50_digits(Ts, q, r), rtol=4e-16)
+
+
 def test_observer_tracks_a_ramp_and_predicts_with_the_force(params):
     obs = VelocityObserver(params, model="cv")
     op, os = obs.pack(1e-3)

@@ -133,6 +133,17 @@ def test_network_output_and_hidden_are_eq40_eq41(sym):
     assert_allclose(net.output(x), sym(x, c, b, w, y)[3], rtol=RTOL, atol=ATOL)
 
 
+@pytest.mark.parametrize("seed", SEEDS)
+def test_network_output_is_the_compiled_sum_bit_for_bit(seed):
+    """output() sums w_j h_j in neuron order, as the compiled learning step does, so the two
+    are equal to the last bit on every machine (a BLAS dot product sums in an order that
+    depends on the kernel)."""
+    x, c, b, w, y = _point(seed)
+    net = RBFNetwork(N_IN, N_H, centres=c, widths=b, weights=w, lr=0.2)
+    before = net.output(x)
+    assert before == net.update(x, y)["ym"]        # ym: the output before this step's learning
+
+
 def test_zero_learning_rate_network_is_frozen():
     x, c, b, w, y = _point(8)
     net = RBFNetwork(N_IN, N_H, centres=c, widths=b, weights=w, lr=0.0, momentum=0.5)

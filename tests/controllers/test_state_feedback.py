@@ -31,7 +31,9 @@ def test_integrator_clamps_while_saturated():
 def test_placed_poles_are_the_targets_and_show_on_the_full_plant():
     target = [-60 + 110j, -60 - 110j, -50.0, -30.0]
     c = place(target)
-    assert_allclose(np.sort_complex(c.design["poles_s"]), np.sort_complex(target), rtol=1e-9)
+    # 2e-8: the gains are rounded to 8 significant digits (workbench._precision), which
+    # moves the placed poles by up to ~1e-8 relative (measured 3.9e-9)
+    assert_allclose(np.sort_complex(c.design["poles_s"]), np.sort_complex(target), rtol=2e-8)
     # on the full 4-state plant with the observer the dominant poles move by < 3 %: the
     # reduced model drops the mean-pressure mode and the observer is ~8x faster
     s = loop_analysis(c, y0=0.0).s_poles(0)

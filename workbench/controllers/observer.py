@@ -18,11 +18,13 @@ with ``Ff_hat`` from Eq. 22 on the estimate: ``Fdf sgn(v) + beta v`` when ``|v_h
 as stuck (a = 0 and the predicted velocity set to 0, as the plant re-sticks). The gain
 L = [L1, L2] is the steady-state Kalman gain of the constant-velocity model with white
 acceleration noise of std ``accel_std`` [m/s^2] (the Q of filterpy's
-``Q_discrete_white_noise``) and measurement noise ``sigma_z`` [m]
-(scipy ``solve_discrete_are``); the same gain serves ideal and noisy sensors. The first call
+``Q_discrete_white_noise``) and measurement noise ``sigma_z`` [m], in closed form
+(:func:`kalman_gain`); the same gain serves ideal and noisy sensors. The first call
 initialises y_hat = z, v_hat = 0.
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -76,6 +78,23 @@ def observe(op, os, z, fp):
 def kalman_gain(Ts: float, accel_std: float, sigma_z: float):
     """Steady-state Kalman gain (L1 [-], L2 [1/s]) of the constant-velocity model.
 
+    The model is filterpy's ``Q_discrete_white_noise`` (acceleration constant over each
+    sample, std `accel_std`) with position noise `sigma_z`: the alpha-beta filter of Kalata's
+    tracking index ``lam = accel_std Ts^2 / sigma_z``, whose steady state has the closed form
+    (Bar-Shalom, Li and Kirubarajan, *Estimation with Applications to Tracking and
+    Navigation*, 2001, Sec. 6.5)::
+
+        r  = 4 / (4 + lam + sqrt(lam^2 + 8 lam))        the root of 2 r^2 - (4 + lam) r + 2
+        L1 = alpha = 1 - r^2,   L2 = beta / Ts = lam r / Ts
+
+    written as ``alpha = d (2 - d)`` with ``d = 1 - r = sqrt(lam r / 2)``, which keeps its
+    digits for small lam. It is the limit of the filter's Riccati recursion run at 50 digits
+    to within 2 units in the last place (``tests/controllers/test_compensators.py``), and
+    it takes a few scalar operations, so it is the same on every machine: scipy's
+    ``solve_discrete_are`` on the same model is 1e-11 off, and its last digits change with
+    the BLAS kernel, which the closed loops this observer feeds (chaotic ones among them)
+    would amplify.
+
     Parameters
     ----------
     Ts : float
@@ -91,19 +110,16 @@ def kalman_gain(Ts: float, accel_std: float, sigma_z: float):
     >>> round(l1, 3), round(l2, 1)
     (0.578, 245.2)
     """
-    from scipy.linalg import solve_discrete_are
-
     Ts = number("Ts", Ts, "s", positive=True)
     accel_std = number("accel_std", accel_std, "m/s^2", positive=True)
     sigma_z = number("sigma_z", sigma_z, "m", positive=True)
-    F = np.array([[1.0, Ts], [0.0, 1.0]])
-    H = np.array([[1.0, 0.0]])
-    G = np.array([[0.5 * Ts * Ts], [Ts]])
-    Q = G @ G.T * accel_std ** 2
-    R = np.array([[sigma_z ** 2]])
-    P = solve_discrete_are(F.T, H.T, Q, R)          # a-priori covariance
-    K = P @ H.T / (H @ P @ H.T + R)
-    return float(K[0, 0]), float(K[1, 0])
+    lam = accel_std * Ts * Ts / sigma_z
+    if not math.isfinite(lam):
+        raise ValueError(f"accel_std Ts^2 / sigma_z must be finite, got {lam!r} (accel_std "
+                         f"= {accel_std!r} m/s^2, Ts = {Ts!r} s, sigma_z = {sigma_z!r} m)")
+    r = 4.0 / (4.0 + lam + math.sqrt(lam * (lam + 8.0)))
+    d = math.sqrt(0.5 * lam * r)
+    return d * (2.0 - d), lam * r / Ts
 
 
 class VelocityObserver:

@@ -254,8 +254,13 @@ class RBFNetwork:
         return h
 
     def output(self, x) -> float:
-        """Network output y_m = sum_j w_j h_j (Eq. 41) at input x."""
-        return float(self._w[0] @ self.hidden(x))
+        """Network output y_m = sum_j w_j h_j (Eq. 41) at input x: the sum in neuron order,
+        as the compiled learning step forms it (bit for bit; a BLAS dot product would sum
+        in an order that depends on the machine's kernel)."""
+        ym = 0.0
+        for wj, hj in zip(self._w[0].tolist(), self.hidden(x).tolist()):
+            ym += wj * hj
+        return ym
 
     def gradients(self, x, y: float):
         """Negative gradients (dw, db, dc) of J = (y - y_m)^2 / 2 at the current parameters.

@@ -11,12 +11,16 @@ with ``c_F`` the mean of the two chambers' leak poles. It is ZOH-discretised at 
 augmented with the error integral x_i(k+1) = x_i(k) + Ts (y(k) - r). :func:`lqr` (python-control
 ``dlqr``, Bryson weights) and :func:`place` (``place``, s-plane poles mapped by z = exp(s Ts))
 return a :class:`~workbench.StateFeedback` with the gains, its design record in ``.design``.
+The gains are rounded to 8 significant digits (:mod:`workbench._precision`): what LAPACK
+returns differs in the last bits from one BLAS kernel to another, and the loops these gains
+drive can be chaotic, so the rounding is what makes a design, and every run with it, the same
+on every machine.
 
 Examples
 --------
 >>> c = lqr()
->>> [round(k, 4) for k in c.gains]              # [V/m, V s/m, V/N, V/(m s)]
-[5962.4625, 24.1889, 0.8793, 94252.1252]
+>>> c.gains                       # [V/m, V s/m, V/N, V/(m s)], 8 significant digits
+(5962.4625, 24.188929, 0.87930712, 94252.125)
 >>> [round(complex(p).real, 1) for p in c.design["poles_s"]]   # [1/s]
 [-27.8, -52.1, -64.1, -64.1]
 """
@@ -25,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._checks import number
+from .._precision import significant
 from ..params import ServoParams
 
 __all__ = ["design_model", "augmented", "lqr", "place"]
@@ -63,9 +68,12 @@ def augmented(params=None, Ts: float = 1e-3, y0: float = 0.0):
 
 
 def _controller(params, Aa, Ba, K, Ts, record, kw):
-    """The StateFeedback of gains K, with its closed-loop poles on the design model Aa, Ba."""
+    """The StateFeedback of gains K, rounded to :data:`~workbench._precision.DESIGN_DIGITS`
+    significant digits (the same design on every BLAS kernel), with its closed-loop poles on
+    the design model Aa, Ba."""
     from ..controllers.state_feedback import StateFeedback
 
+    K = np.array(significant(K))
     z = np.linalg.eigvals(Aa - Ba @ K[None, :])
     z = z[np.argsort(-np.abs(z), kind="stable")]
     record = dict(record, Ts=Ts, K=K.tolist(), poles_z=z, poles_s=np.log(z.astype(complex)) / Ts)
@@ -101,7 +109,8 @@ def lqr(params=None, *, y_s: float = 5e-4, v_s: float = 0.05, F_s: float = 20.0,
     Returns
     -------
     StateFeedback
-        With ``.design`` = weights, K and the design poles (z and s).
+        Gains rounded to 8 significant digits (module notes); ``.design`` = weights, K and
+        the design poles (z and s) of the rounded gains.
     """
     import control as ct
 

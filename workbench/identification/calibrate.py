@@ -66,6 +66,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._checks import in_range, integer, is_number, number, show
+from .._precision import to_std
 from ..params import ParameterError, ServoParams
 from ..model.plant import DEFAULT_NSUB
 from ..options import ModelOptions
@@ -494,6 +495,9 @@ class FitResult:
     values, std, std_ar1 : dict
         Fitted values, their standard deviations from the Jacobian assuming independent window
         residuals, and inflated for the residuals' lag-1 autocorrelation [parameter's unit].
+        The values are rounded to two decimal places below the leading digit of their std
+        (:func:`workbench._precision.to_std`; the optimiser's last digits change with the
+        BLAS kernel), and ``params``, ``sim`` and ``metric`` are those of the rounded values.
     correlation : ndarray
         Correlation matrix of the estimates.
     rho : float
@@ -721,10 +725,12 @@ def fit_parameters(data: RigData, names=("C", "mass", "Fdf"), spec: ReplaySpec |
     sd = np.sqrt(np.clip(np.diag(cov_z), 0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov_z / np.outer(sd, sd)
-    values = values_of(sol.x)
+    std = {n: float(sd[i] * scale[i]) for i, n in enumerate(names)}
+    # rounded below the standard deviation before the replay: the optimiser's last digits
+    # depend on the BLAS kernel (workbench._precision)
+    values = {n: to_std(v, std[n]) for n, v in values_of(sol.x).items()}
     sim, met = ev.run(values)
-    return FitResult(names=names, values=values,
-                     std={n: float(sd[i] * scale[i]) for i, n in enumerate(names)},
+    return FitResult(names=names, values=values, std=std,
                      std_ar1={n: float(sd[i] * scale[i] * math.sqrt(infl))
                               for i, n in enumerate(names)},
                      correlation=corr, rho=rho, rms_residual=float(math.sqrt(s2)),
