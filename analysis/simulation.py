@@ -2,9 +2,13 @@
 
 Both presets: ``consistent`` (docs/model.md's reading, the default) and ``paper`` (every value as
 printed). Position against reference, valve command, chamber pressures and friction mode, plus
-a close look at the creeping inside the zero-velocity band.
+a close look at the creeping inside the zero-velocity band. Two more runs say which of the
+paper preset's printed values makes it reach the targets: the consistent preset with only the
+printed gas constant, and with only the printed (10x smaller) friction (:func:`erratum_runs`).
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -13,10 +17,12 @@ from workbench import plotting
 
 from matplotlib.ticker import MaxNLocator
 
-from ._common import SIZES, plt
+from ._common import SIZES, end_errors, plt, require
 
 TITLE = "Nonlinear closed loop: the paper's pulse run under the Table 4 PID"
 T_END = 40.0
+#: The paper preset's printed values, in two groups: the gas constant and the friction.
+ERRATUM_GROUPS = {"R": ("R",), "friction": ("Fdf", "beta", "Fsfmax")}
 
 
 def _numbers(res):
@@ -34,11 +40,66 @@ def _numbers(res):
     }
 
 
+def pulse_run(params):
+    """The 40 s pulse run of `params` under the Table 4 PID."""
+    return wb.simulate(wb.Plant(params), wb.IncrementalPID.table4(), wb.reference.pulse(), T_END)
+
+
+def erratum_runs(runs=None) -> dict:
+    """Which printed value makes the paper preset reach the targets: the pulse runs of the
+    consistent preset, the paper preset, and the consistent preset with only one group of
+    :data:`ERRATUM_GROUPS` set to its printed value. Per run: ``end_errors_mm`` (r - y at
+    the end of each half period [mm]), ``worst_end_error_mm`` (the largest abs of those
+    [mm]) and ``share`` (the part of the consistent-to-paper change of the worst end error
+    that the run makes [-]; 1 for the paper preset). `runs` (name -> result) reuses runs
+    already made."""
+    pc, pp = wb.ServoParams.consistent(), wb.ServoParams.paper()
+    params = {"consistent": pc, "paper": pp}
+    params.update({f"{g}_only": pc.replace(**{n: getattr(pp, n) for n in names})
+                   for g, names in ERRATUM_GROUPS.items()})
+    runs = dict(runs or {})
+    out = {}
+    for name, p in params.items():
+        res = runs[name] if name in runs else pulse_run(p)
+        e = np.array(end_errors(res)) * 1e3
+        out[name] = dict(end_errors_mm=e.tolist(), worst_end_error_mm=float(np.abs(e).max()))
+    w0, w1 = out["consistent"]["worst_end_error_mm"], out["paper"]["worst_end_error_mm"]
+    for name in out:
+        out[name]["share"] = (w0 - out[name]["worst_end_error_mm"]) / (w0 - w1)
+    return out
+
+
+def _erratum_text(er) -> tuple:
+    """(title, paragraph) saying which printed value matters, from erratum_runs' numbers."""
+    groups = sorted(ERRATUM_GROUPS, key=lambda g: -er[f"{g}_only"]["share"])
+    big, small = groups
+    names = {"R": "gas constant R", "friction": "friction (Fdf, beta, Fsfmax)"}
+    # the statement below is only made while one group does nearly all of it
+    require("simulation", er[f"{big}_only"]["share"] > 0.9 > 0.2 > er[f"{small}_only"]["share"],
+            f"the printed {names[big]} alone makes the paper preset reach the targets")
+    cons, paper = er["consistent"], er["paper"]
+    title = (f"Pulse run under the Table 4 PID: the printed {names[big].split(' (')[0]} "
+             f"makes the paper preset reach the targets, not its {names[small].split(' (')[0]}")
+    rng = [abs(v) for v in cons["end_errors_mm"]]
+    text = (f"With every printed value (paper preset) the same loop reaches them (worst end "
+            f"error {paper['worst_end_error_mm']:.1f} mm against {min(rng):.1f}-{max(rng):.1f}"
+            f" mm on the consistent preset), and that is the printed {names[big]}: with only "
+            f"it changed the worst end error is {er[big + '_only']['worst_end_error_mm']:.1f} "
+            f"mm ({100 * er[big + '_only']['share']:.0f} % of the change), with only the "
+            f"printed {names[small]} "
+            f"{er[small + '_only']['worst_end_error_mm']:.1f} mm "
+            f"({100 * er[small + '_only']['share']:.0f} %). The printed R (per kmol, used per "
+            f"kg) makes the valve's pressure rates about "
+            f"{math.sqrt(wb.ServoParams.paper().R / wb.ServoParams().R):.1f} times larger: "
+            f"the orifice mass flow falls as 1/sqrt(R) and Eq. 35 multiplies it by R.")
+    return title, text
+
+
 def build(fs) -> None:
     runs = {}
     for preset in ("consistent", "paper"):
         p = wb.ServoParams.preset(preset)
-        res = wb.simulate(wb.Plant(p), wb.IncrementalPID.table4(), wb.reference.pulse(), T_END)
+        res = pulse_run(p)
         runs[preset] = res
         axs = res.plot()
         axs[0].set_title(f"{preset} preset: pulse reference, Table 4 PID (Kp 8, Ki 1e-5, Kd 1e-4)")
@@ -54,18 +115,29 @@ def build(fs) -> None:
                       "every 10th sample (Ts = 1 ms)\nmode: 0 stick, 1 band, 2 slip, 3 endstop")
         fs.numbers[preset] = _numbers(res)
 
-    # both presets on one axes
+    # which printed value matters: the consistent preset with one group printed
+    singles = {g: pulse_run(wb.ServoParams.consistent().replace(
+        **{n: getattr(wb.ServoParams.paper(), n) for n in names}))
+        for g, names in ERRATUM_GROUPS.items()}
+    er = erratum_runs({**runs, **{f"{g}_only": r for g, r in singles.items()}})
+    fs.numbers["erratum_runs"] = er
+    title, erratum_text = _erratum_text(er)
+
+    # both presets and the two single changes on one axes
     fig, ax = plt.subplots(figsize=SIZES["wide"])
     c = runs["consistent"]
     ax.plot(c.t, c.r * 1e3, "k--", lw=1, label="reference r")
     for preset, res in runs.items():
-        ax.plot(res.t, res.y * 1e3, label=f"position y, {preset} preset")
+        ax.plot(res.t, res.y * 1e3, label=f"{preset} preset")
+    labels = {"R": "consistent, printed R only", "friction": "consistent, printed friction only"}
+    for (g, res), ls in zip(singles.items(), (":", "-.")):
+        ax.plot(res.t, res.y * 1e3, ls, lw=1.2, label=labels[g])
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("position [mm]")
-    ax.set_title("Pulse run under the Table 4 PID: the printed friction (paper) against the "
-                 "x10 reading (consistent)")
+    ax.set_ylabel("position y [mm]")
+    ax.set_title(title.replace(": ", ":\n", 1))
     plotting.legend_outside(fig, ax, ncol=3)
-    fs.save(fig, "presets_compared", "Position under the Table 4 PID, both presets")
+    fs.save(fig, "presets_compared", "Position under the Table 4 PID: both presets, and the "
+            "consistent preset with only the printed R or only the printed friction")
 
     # creeping in the band: a 0.3 s window of the consistent run
     res = runs["consistent"]
@@ -101,9 +173,9 @@ def build(fs) -> None:
         "The consistent preset's friction (static 31.9 N, band |v| <= 0.12 m/s) keeps the "
         "slider inside the zero-velocity band almost all the time: it creeps in short "
         "breakaway-and-stick cycles (see `creep_zoom.png`) and, with Kp = 8 V/m, does not reach "
-        "the +/-90 mm targets within a 10 s half period. With the printed (10x smaller) "
-        "friction the same loop reaches them. Numbers in `index.json`; every 10th sample of "
-        "each run in the CSV files.")
+        "the +/-90 mm targets within a 10 s half period. " + erratum_text + " Numbers in "
+        "`index.json` (`erratum_runs`); every 10th sample of the two presets' runs in the "
+        "CSV files.")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -152,6 +152,14 @@ def _table1(attr):
     return getattr(identification.table1_fit(), attr)
 
 
+def _spool_bandwidth_hz():
+    """The -3 dB frequency of the default spool lag, from its symbolic derivation [Hz]."""
+    from workbench.symbolic.spool import derive_spool
+    d = derive_spool()
+    bw = d.bandwidth.subs({d.symbols.wn: P.spool_wn, d.symbols.zeta: P.spool_zeta})
+    return float(bw) / (2 * math.pi)
+
+
 P = wb.ServoParams.consistent()
 
 #: key of the "Checked numbers" table -> (value from the code, unit in the table, tolerance).
@@ -174,6 +182,7 @@ CHECKS = {
     "F_fig10_breakaway": (lambda: P.A * 0.065e6, "N", 5e-3),
     "table1_Fdf": (lambda: _table1("Fdf"), "N", 5e-3),
     "table1_beta": (lambda: _table1("beta"), "N s/m", 5e-3),
+    "spool_bw": (lambda: _spool_bandwidth_hz(), "Hz", 0.05),
 }
 
 
@@ -259,27 +268,77 @@ def test_wrong_way_band_signs():
 
 
 # ------------------------------------------------------------------ the README's gallery claims
-def _end_errors_mm(params):
-    """|e| [mm] at the end of each half period of the paper's 40 s pulse, Table 4 PID."""
-    res = wb.simulate(wb.Plant(params), wb.IncrementalPID.table4(), wb.reference.pulse(), 40.0)
-    ends = [int(round(t / 1e-3)) - 1 for t in (12.0, 22.0, 32.0, 40.0)]
-    return np.abs(res.e[ends]) * 1e3
-
-
 def test_readme_says_which_erratum_makes_the_paper_preset_track():
-    """README, "What the figures show": the Table 4 PID ends 10-23 mm short on the consistent
-    preset and within 2 mm on the printed values, and nearly all of that is the gas constant
-    (R alone: within 2.5 mm), while the printed friction alone moves the end errors by about
-    1.5 mm (tolerances: the quoted ranges, rounded)."""
-    pc, pp = wb.ServoParams.consistent(), wb.ServoParams.paper()
-    cons = _end_errors_mm(pc)
-    assert 9.5 <= cons.min() and cons.max() <= 23.5, cons
-    assert _end_errors_mm(pp).max() < 2.0
-    assert _end_errors_mm(pc.replace(R=pp.R)).max() < 2.5
-    fric = _end_errors_mm(pc.replace(Fdf=pp.Fdf, beta=pp.beta, Fsfmax=pp.Fsfmax))
-    assert np.all(np.abs(cons - fric) < 2.0) and np.all(np.abs(cons - fric) > 1.0), cons - fric
+    """README, "What the figures show", against the simulation study's own runs
+    (analysis.simulation.erratum_runs, which also writes figures/simulation's statement): the
+    Table 4 PID ends 10-23 mm short on the consistent preset and within 2 mm on the printed
+    values, nearly all of that is the gas constant (R alone: within 2 mm, over 90 % of the
+    change), while the printed friction alone moves the end errors by about 1.5 mm. The
+    simulation set and the model page say the same (their sentences are made from, or
+    checked against, these numbers)."""
+    from analysis.simulation import erratum_runs
+
+    er = erratum_runs()
+    cons = np.abs(er["consistent"]["end_errors_mm"])
+    fric = np.abs(er["friction_only"]["end_errors_mm"])
     readme = (ROOT / "README.md").read_text()
-    assert "ends 10-23 mm short" in readme and "about 1.5 mm" in readme
+    assert f"ends {cons.min():.0f}-{cons.max():.0f} mm short" in readme
+    assert er["paper"]["worst_end_error_mm"] < 2.0 and "it does" in readme
+    assert er["R_only"]["worst_end_error_mm"] < 2.0 and "with only R printed the loop ends " \
+        "within 2 mm" in readme.replace("\n  ", " ")
+    assert er["R_only"]["share"] > 0.9 and er["friction_only"]["share"] < 0.2
+    # "about 1.5 mm": every end error moves by 1.4-1.7 mm, 1.5 on average
+    assert np.all(np.abs(cons - fric) > 1.0) and np.all(np.abs(cons - fric) < 2.0)
+    assert f"{np.mean(cons - fric):.1f}" == "1.5" and "about 1.5 mm" in readme
+    # the committed simulation set was built from the same numbers and names the gas constant
+    sim = (ROOT / "figures" / "simulation" / "README.md").read_text()
+    assert "that is the printed gas constant R" in sim
+    page = DOC_PATH.read_text()
+    assert (f"only the printed R ends {er['R_only']['worst_end_error_mm']:.1f} mm short"
+            in page.replace("\n", " "))
+    assert (f"only the printed friction {er['friction_only']['worst_end_error_mm']:.1f} mm"
+            in page.replace("\n", " "))
+
+
+def _section(title: str) -> str:
+    """The text of the page's section `title` (a ### heading) up to the next heading."""
+    body = DOC.split(f"\n### {title}\n", 1)[1]
+    return re.split(r"\n#{2,3} |\n---\n", body, maxsplit=1)[0]
+
+
+def test_run_times_are_the_recorded_benchmark():
+    """"Run time" quotes one measurement, figures/bench/bench.json's model runs: every
+    variant the benchmark recorded is a row, with its median [ms] (to 0.05) and ratio to the
+    base model (to 0.005) as printed, and no other run time is quoted for the base model."""
+    import json
+
+    recorded = json.loads((ROOT / "figures" / "bench" / "bench.json").read_text())
+    rows = {}
+    for line in _section("Run time").splitlines():
+        m = re.match(r"\|\s*`(\w+)`\s*\|[^|]*\|\s*([\d.]+)\s*\|\s*([\d.]+)\s*\|$", line)
+        if m:
+            rows[m.group(1)] = (float(m.group(2)), float(m.group(3)))
+    variants = recorded["models"]["variants"]
+    assert sorted(rows) == sorted(variants)
+    for key, (ms, ratio) in rows.items():
+        assert abs(ms - 1e3 * variants[key]["seconds_median"]) <= 0.05, key
+        assert abs(ratio - variants[key]["ratio_to_base"]) <= 0.005, key
+    assert f"median of {recorded['models']['repeats']} runs" in _section("Run time")
+    # the run time of the base model is quoted once, in that table
+    assert not re.search(r"base( model)? \(?\d+(\.\d+)?(-\d+)? ms", DOC)
+
+
+def test_parameter_table_is_generated_from_the_metadata():
+    """docs/model.md's table of every ServoParams field is workbench.params.parameter_table()
+    (unit, value in each preset, range and source from the fields' metadata), between its
+    markers; regenerate it with that function when a field changes."""
+    from workbench.params import parameter_table
+
+    begin, end = "<!-- parameter_table: begin -->", "<!-- parameter_table: end -->"
+    assert DOC.count(begin) == 1 and DOC.count(end) == 1
+    table = DOC.split(begin, 1)[1].split(end, 1)[0].strip()
+    assert table == parameter_table()
+    assert len(table.splitlines()) == 2 + len(wb.ServoParams.consistent().as_dict())
 
 
 def test_nothing_shipped_points_at_the_private_model_page():

@@ -34,18 +34,21 @@ from pathlib import Path
 from ._checks import is_number, show
 from ._io import atomic_write_text
 
-__all__ = ["ServoParams", "ParameterError", "ERRATA_FIELDS", "PARAM_ORDER"]
+__all__ = ["ServoParams", "ParameterError", "ERRATA_FIELDS", "PARAM_ORDER", "range_text",
+           "parameter_table"]
 
 
 class ParameterError(ValueError):
     """An invalid parameter value (a :class:`ValueError`)."""
 
 
-def _f(default, unit, group, source, lo=None, hi=None, lo_open=True, hi_open=False):
+def _f(default, unit, group, source, lo=None, hi=None, lo_open=True, hi_open=False, also=""):
+    """A field with its unit, group, source and range; `also` states a condition on other
+    fields that __post_init__ (or the model option using the field) checks."""
     return field(
         default=default,
         metadata=dict(unit=unit, group=group, source=source, lo=lo, hi=hi,
-                      lo_open=lo_open, hi_open=hi_open),
+                      lo_open=lo_open, hi_open=hi_open, also=also),
     )
 
 
@@ -180,17 +183,18 @@ class ServoParams:
     kappa: float = _f(1.4, "-", "gas", "Eqs. 5-6; >= 1.01, see the class docstring", 1.01, 2.0,
                       lo_open=False)
     T: float = _f(293.15, "K", "gas", "assumed 20 C (Section 3.2)", 0.0)
-    Ps: float = _f(601325.0, "Pa", "gas", "Section 5.1: 0.5 MPa gauge", 0.0)
+    Ps: float = _f(601325.0, "Pa", "gas", "Section 5.1: 0.5 MPa gauge", 0.0, also="> Pe")
     Pe: float = _f(101325.0, "Pa", "gas", "standard atmosphere", 0.0)
     mu: float = _f(1.83e-5, "Pa s", "gas", "Section 2.2", 0.0)
     # valve
     C: float = _f(0.625, "-", "valve", "Section 5.1", 0.0, 1.0)
-    x_max: float = _f(1.1e-3, "m", "valve", "assumed: half of the measured 2.2 mm travel", 0.0)
+    x_max: float = _f(1.1e-3, "m", "valve", "assumed: half of the measured 2.2 mm travel", 0.0,
+                      also="< L0 (Eqs. 20-21)")
     L0: float = _f(2.0e-3, "m", "valve", "Section 2.2", 0.0)
     d_s: float = _f(4.0e-3, "m", "valve", "assumed", 0.0)
-    gap: float = _f(1.0e-5, "m", "valve", "assumed: 5 um radial clearance", 0.0)
+    gap: float = _f(1.0e-5, "m", "valve", "assumed: 5 um radial clearance", 0.0, also="< d_s")
     area_k: float = _f(0.4881, "mm^2 kPa/(L/min K^0.5)", "valve", "Eq. 4", 0.0)
-    q1: float = _f(5.7036, "L/min/V", "valve", "Eq. 4", None)
+    q1: float = _f(5.7036, "L/min/V", "valve", "Eq. 4", None, also="q(5 V) > 0")
     q2: float = _f(12.7755, "L/min/V^2", "valve", "Eq. 4", None)
     q3: float = _f(-2.2893, "L/min/V^3", "valve", "Eq. 4", None)
     q4: float = _f(0.0820, "L/min/V^4", "valve", "Eq. 4", None)
@@ -202,12 +206,13 @@ class ServoParams:
     stroke: float = _f(0.2, "m", "cylinder", "CY3R25-200, Eq. 36", 0.0)
     mass: float = _f(0.5, "kg", "cylinder", "assumed", 0.0)
     # friction
-    Fdf: float = _f(26.298, "N", "friction", "Table 2 x10 (erratum): A x 0.0536 MPa", 0.0, None, False)
+    Fdf: float = _f(26.298, "N", "friction", "Table 2 x10 (erratum): A x 0.0536 MPa", 0.0,
+                    None, False, also="<= Fsfmax")
     beta: float = _f(44.898, "N s/m", "friction", "Table 2 x10 (erratum): Table 1 slope", 0.0, None, False)
     Fsfmax: float = _f(31.891, "N", "friction", "Table 2 x10 (erratum): Fig. 10", 0.0, None, False)
     Dv: float = _f(0.12, "m/s", "friction", "Table 2", 0.0)
     # friction laws beyond Eq. 22 (ModelOptions.friction), unused by the default law
-    Fc: float = _f(18.303, "N", "dynamic_friction", "Table 1 line: intercept", 0.0)
+    Fc: float = _f(18.303, "N", "dynamic_friction", "Table 1 line: intercept", 0.0, also="<= Fs")
     Fs: float = _f(31.891, "N", "dynamic_friction", "consistent Fsfmax (Fig. 10 breakaway)", 0.0)
     vs: float = _f(0.055919, "m/s", "dynamic_friction", "Dv / sqrt(ln 100): 99 % of the Stribeck "
                    "drop inside Eq. 22's zero band", 0.0)
@@ -218,14 +223,15 @@ class ServoParams:
     sigma1: float = _f(114.81, "N s/m", "dynamic_friction", "bristle damping ratio 0.2 assumed "
                        "(m = 0.5 kg)", 0.0, None, False)
     F_stop: float = _f(22.089, "N", "dynamic_friction", "Sec. 3.1: 0.045 MPa x A (Fig. 10 crawl "
-                       "ends)", 0.0)
+                       "ends)", 0.0, also="<= Fsfmax with friction='zeroband_stop'")
     # extensions beyond the paper (workbench.options.ModelOptions), unused when off
     spool_wn: float = _f(2 * math.pi * 100.0, "rad/s", "spool",
                          "assumed: the MPYE's bandwidth is of the order of 100 Hz", 0.0)
     spool_zeta: float = _f(0.7, "-", "spool", "assumed: a well damped proportional valve", 0.0)
     # chamber heat transfer (option heat) and connecting lines (option lines)
     n_poly: float = _f(1.2, "-", "heat", "assumed: Richer & Hurmuzlu (2000) take 1.2 between "
-                       "isothermal 1 and adiabatic kappa", 1.0, 2.0, False)
+                       "isothermal 1 and adiabatic kappa", 1.0, 2.0, False,
+                       also="<= kappa with heat='polytropic'")
     h_wall: float = _f(20.0, "W/(m^2 K)", "heat", "assumed: slow forced convection of air on "
                        "the bore, between the conduction limit (~6) and ~100", 0.0, None, False)
     line_length: float = _f(0.5, "m", "lines", "assumed: 0.5 m of tubing per port", 0.0)
@@ -537,3 +543,41 @@ for _f in dataclasses.fields(ServoParams):
 del _f
 #: Field -> its TOML table.
 FIELD_GROUP = {n: g for g, names in GROUPS.items() for n in names}
+
+
+def range_text(name: str, unit: bool = True) -> str:
+    """The documented range of field `name` as an interval with its unit (unless `unit` is
+    false), e.g. ``(0, 1] -``, then any condition on other fields (``(0, inf) m; < L0
+    (Eqs. 20-21)``)."""
+    md = ServoParams.describe(name)
+    lo = "-inf" if md["lo"] is None else f"{md['lo']:g}"
+    hi = "inf" if md["hi"] is None else f"{md['hi']:g}"
+    left = "(" if md["lo"] is None or md["lo_open"] else "["
+    right = ")" if md["hi"] is None or md["hi_open"] else "]"
+    text = f"{left}{lo}, {hi}{right}" + (f" {md['unit']}" if unit else "")
+    return text + (f"; {md['also']}" if md["also"] else "")
+
+
+def parameter_table() -> str:
+    """Every :class:`ServoParams` field as a markdown table: group, name, unit, the value in
+    each preset (``%.6g``; the errata in bold), the range (:func:`range_text`, without the
+    unit) and the
+    source, all from the fields' metadata. ``docs/model.md`` holds this table
+    (``tests/test_docs.py`` checks that it is this function's output).
+
+    Examples
+    --------
+    >>> parameter_table().splitlines()[2].split(" | ")[:6]
+    ['| gas', '`R`', 'J/(kg K)', '**287.05**', '**8314.32**', '(0, inf)']
+    """
+    presets = {name: ServoParams.preset(name) for name in PRESETS}
+    lines = ["| group | field | unit | " + " | ".join(f"`{n}`" for n in PRESETS)
+             + " | range | source |", "|" + "---|" * (5 + len(PRESETS))]
+    for f in dataclasses.fields(ServoParams):
+        md = f.metadata
+        vals = [f"{getattr(p, f.name):.6g}" for p in presets.values()]
+        if f.name in ERRATA_FIELDS:
+            vals = [f"**{v}**" for v in vals]
+        lines.append(f"| {md['group']} | `{f.name}` | {md['unit']} | " + " | ".join(vals)
+                     + f" | {range_text(f.name, unit=False)} | {md['source']} |")
+    return "\n".join(lines)
