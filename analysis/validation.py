@@ -142,10 +142,9 @@ def build(fs) -> None:
                               "bracket width per step for both methods")
 
     # ---------------------------------------------------------------- least squares, seeds
-    # a standard deviation has STD_DIGITS (analysis._common)
     rows = [dict(seed=ident.EXAMPLE_SETTINGS["seed"], **{f"{n}": fit.values[n] for n in FIT_NAMES},
-                 **{f"{n}_std": _std(fit.std[n]) for n in FIT_NAMES},
-                 **{f"{n}_std_ar1": _std(fit.std_ar1[n]) for n in FIT_NAMES},
+                 **{f"{n}_std": fit.std[n] for n in FIT_NAMES},
+                 **{f"{n}_std_ar1": fit.std_ar1[n] for n in FIT_NAMES},
                  C_bisection=bis.value)]
     for seed in SEEDS:
         d = ident.synthetic_rig_data(truth, t_end=ident.EXAMPLE_SETTINGS["t_end"],
@@ -153,8 +152,8 @@ def build(fs) -> None:
         f = ident.fit_parameters(d, FIT_NAMES)
         b = ident.bisect(d, "C", (0.3, 1.0))
         rows.append(dict(seed=seed, **{n: f.values[n] for n in FIT_NAMES},
-                         **{f"{n}_std": _std(f.std[n]) for n in FIT_NAMES},
-                         **{f"{n}_std_ar1": _std(f.std_ar1[n]) for n in FIT_NAMES},
+                         **{f"{n}_std": f.std[n] for n in FIT_NAMES},
+                         **{f"{n}_std_ar1": f.std_ar1[n] for n in FIT_NAMES},
                          C_bisection=b.value))
     cols = {k: [r[k] for r in rows] for k in rows[0]}
     # the same truth without any noise: what the optimiser itself leaves
@@ -164,7 +163,10 @@ def build(fs) -> None:
                                                 wb.reference.pulse(),
                                                 ident.EXAMPLE_SETTINGS["t_end"], x0=x0))
     fit_clean = ident.fit_parameters(clean, FIT_NAMES)
-    fs.csv("least_squares_seeds", cols,
+    # a standard deviation is written with STD_DIGITS (analysis._common); prose and the
+    # numbers below are made from the unrounded ones
+    fs.csv("least_squares_seeds", {k: [_std(x) for x in v] if "_std" in k else v
+                                   for k, v in cols.items()},
            header="least-squares fits of C [-], mass [kg], Fdf [N] from the consistent preset, "
                   "one synthetic record per noise seed\n(first row: the shipped example); "
                   f"truth {ident.EXAMPLE_TRUTH}; std: Jacobian, std_ar1: inflated for lag-1 "
@@ -173,7 +175,7 @@ def build(fs) -> None:
     for ax, n in zip(axs, FIT_NAMES):
         tv = ident.EXAMPLE_TRUTH[n]
         est = np.array(cols[n])
-        err = np.array(cols[f"{n}_std_ar1"])
+        err = np.array([_std(x) for x in cols[f"{n}_std_ar1"]])     # as written
         x = np.arange(len(est))
         ax.errorbar(x, _pct(est, tv), yerr=100 * err / tv, fmt="o", capsize=3,
                     label="least squares +/- std_ar1")
@@ -202,9 +204,9 @@ def build(fs) -> None:
                                                         ident.EXAMPLE_TRUTH[n]))),
                       max_abs_error_pct=float(np.max(np.abs(_pct(np.array(cols[n]),
                                                                  ident.EXAMPLE_TRUTH[n])))),
-                      median_std_ar1_pct=_std(np.median(100 * np.array(cols[f"{n}_std_ar1"])
-                                                        / ident.EXAMPLE_TRUTH[n])),
-                      rms_error_over_std_ar1=_std(np.sqrt(np.mean(
+                      median_std_ar1_pct=float(np.median(100 * np.array(cols[f"{n}_std_ar1"])
+                                                         / ident.EXAMPLE_TRUTH[n])),
+                      rms_error_over_std_ar1=float(np.sqrt(np.mean(
                           ((np.array(cols[n]) - ident.EXAMPLE_TRUTH[n])
                            / np.array(cols[f"{n}_std_ar1"])) ** 2))))
               for n in FIT_NAMES}
@@ -218,7 +220,8 @@ def build(fs) -> None:
                                std_ar1=_std(fit.std_ar1[n]),
                                error_pct=_pct(fit.values[n], ident.EXAMPLE_TRUTH[n]))
                        for n in FIT_NAMES},
-        least_squares_seeds=spread,
+        least_squares_seeds={n: {k: _std(v) if "std" in k else v for k, v in d.items()}
+                             for n, d in spread.items()},
         least_squares_noise_free={n: dict(value=fit_clean.values[n],
                                           error_pct=_pct(fit_clean.values[n],
                                                          ident.EXAMPLE_TRUTH[n]))
