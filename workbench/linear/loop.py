@@ -29,6 +29,12 @@ def pid_tf(pid, Ts: float = 1e-3):
     control.TransferFunction
         Discrete, input ``e`` [m], output ``u`` [V].
 
+    .. warning:: Its pole at z = 1 is exact, but a loop built from it in polynomial form
+       (``pid_tf(...) * control.sample_system(structure(lin).tf, Ts)``, or ``control.tf`` of
+       :func:`loop_transfer`) is the polynomial path of :func:`loop_transfer`'s warning:
+       its margins and root locus are noise that depends on the machine. Analyse the loop
+       with :func:`margins` / :func:`loop_frd` and :func:`closed_loop_poles`.
+
     Examples
     --------
     >>> import workbench as wb

@@ -354,7 +354,10 @@ class PlantStructure:
     tf : control.TransferFunction
         u [V] -> y [m], written as ``(1/s) G_v(s)`` with G_v the velocity part u -> v, so the
         integrator is an exact factor s of the denominator (a conversion of the whole
-        state space, ``control.tf(lin)``, may leave a rounding residue there instead).
+        state space, ``control.tf(lin)``, may leave a rounding residue there instead). For
+        reading the plant's poles and zeros and its response; a sampled loop made from it
+        in polynomial form cannot hold its poles near z = 1 (see :func:`loop_transfer`):
+        its margins are machine-dependent noise, :func:`margins` gives the right ones.
     poles, zeros : ndarray of complex
         Poles and zeros [rad/s], poles sorted by magnitude.
     integrator : complex
