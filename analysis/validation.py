@@ -22,7 +22,7 @@ import workbench.identification as ident
 from workbench import plotting
 from workbench.plotting import PALETTE
 
-from ._common import SIZES, plt
+from ._common import STD_DIGITS, SIZES, plt, rounded
 
 ORANGE, GREEN, PURPLE = PALETTE[1], PALETTE[2], PALETTE[4]
 GREY = PALETTE[7]
@@ -31,6 +31,11 @@ TITLE = "Validation: calibration of C (bisection) and least squares against a sy
 SEEDS = (11, 12)        # extra noise realisations for the least-squares spread
 FIT_NAMES = ("C", "mass", "Fdf")
 
+
+
+def _std(x) -> float:
+    """A fit's standard deviation (or a number made from it) as written: STD_DIGITS."""
+    return rounded(float(x), STD_DIGITS)
 
 def _pct(x, truth):
     return 100.0 * (x / truth - 1.0)
@@ -158,7 +163,10 @@ def build(fs) -> None:
                                                 wb.reference.pulse(),
                                                 ident.EXAMPLE_SETTINGS["t_end"], x0=x0))
     fit_clean = ident.fit_parameters(clean, FIT_NAMES)
-    fs.csv("least_squares_seeds", cols,
+    # a standard deviation is written with STD_DIGITS (analysis._common); prose and the
+    # numbers below are made from the unrounded ones
+    fs.csv("least_squares_seeds", {k: [_std(x) for x in v] if "_std" in k else v
+                                   for k, v in cols.items()},
            header="least-squares fits of C [-], mass [kg], Fdf [N] from the consistent preset, "
                   "one synthetic record per noise seed\n(first row: the shipped example); "
                   f"truth {ident.EXAMPLE_TRUTH}; std: Jacobian, std_ar1: inflated for lag-1 "
@@ -167,7 +175,7 @@ def build(fs) -> None:
     for ax, n in zip(axs, FIT_NAMES):
         tv = ident.EXAMPLE_TRUTH[n]
         est = np.array(cols[n])
-        err = np.array(cols[f"{n}_std_ar1"])
+        err = np.array([_std(x) for x in cols[f"{n}_std_ar1"]])     # as written
         x = np.arange(len(est))
         ax.errorbar(x, _pct(est, tv), yerr=100 * err / tv, fmt="o", capsize=3,
                     label="least squares +/- std_ar1")
@@ -208,10 +216,12 @@ def build(fs) -> None:
                                    error_pct=_pct(bis.value, 0.58)),
         bisection_signed=dict(C=sgn.value, replays=sgn.nfev, steps=sgn.iterations,
                               error_pct=_pct(sgn.value, 0.58)),
-        least_squares={n: dict(value=fit.values[n], std=fit.std[n], std_ar1=fit.std_ar1[n],
+        least_squares={n: dict(value=fit.values[n], std=_std(fit.std[n]),
+                               std_ar1=_std(fit.std_ar1[n]),
                                error_pct=_pct(fit.values[n], ident.EXAMPLE_TRUTH[n]))
                        for n in FIT_NAMES},
-        least_squares_seeds=spread,
+        least_squares_seeds={n: {k: _std(v) if "std" in k else v for k, v in d.items()}
+                             for n, d in spread.items()},
         least_squares_noise_free={n: dict(value=fit_clean.values[n],
                                           error_pct=_pct(fit_clean.values[n],
                                                          ident.EXAMPLE_TRUTH[n]))
