@@ -21,9 +21,7 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 
-import numpy as np
 
 __all__ = ["before_after", "per_substep", "cold_compile", "batch_report", "LOOP_C_TARGET"]
 
@@ -32,12 +30,9 @@ LOOP_C_TARGET = 1.5
 
 
 def _median(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+    """Median wall time [s] of `repeat` calls of fn (the benchmark's timer)."""
+    from .bench import _median_time
+    return _median_time(fn, repeat)[0]
 
 
 def before_after(n: int = 1000, repeat: int = 1) -> dict:

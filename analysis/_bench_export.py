@@ -74,12 +74,9 @@ long long fmubench_run(long long n, const double *u, double Ts, double *y)
 
 
 def _median(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+    """Median wall time [s] of `repeat` calls of fn (the benchmark's timer)."""
+    from .bench import _median_time
+    return _median_time(fn, repeat)[0]
 
 
 def _controllers(t_end, repeat, folder) -> dict:
