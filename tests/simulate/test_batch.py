@@ -91,3 +91,29 @@ def test_an_ensemble_on_every_local_engine_equals_the_per_run_path():
         assert per_run.iloc[i]["status"] == row[1]
         if row[1] == "ok":
             assert per_run.iloc[i]["iae_m_s"] == row[3]["iae_m_s"]
+
+
+def test_equal_reference_samples_share_one_compiled_call():
+    """Jobs whose reference arrays are equal but distinct objects (each run prepared its own
+    copy) are grouped into one call; a different reference starts another group."""
+    from workbench.simulate import batch
+    from workbench.simulate.run import prepare
+    calls = []
+    real = batch._run_group
+
+    def spy(group, *a):
+        calls.append(len(group))
+        return real(group, *a)
+
+    plant = wb.Plant(P0)
+    jobs = [prepare(plant, cascade(), wb.reference.step(s), t_end=1.0)
+            for s in (0.05, 0.05, 0.05, 0.02)]
+    assert jobs[0].r is not jobs[1].r
+    outs = Outputs(bands=(1e-3,))
+    try:
+        batch._run_group = spy
+        got = batch.run_jobs(jobs, outs)
+    finally:
+        batch._run_group = real
+    assert sorted(calls) == [1, 3]
+    assert len(got) == 4 and all(o is not None for o in got)

@@ -51,9 +51,14 @@ class Outcome:
     v_peak: float = 0.0
 
 
-def _key(job: Job):
+def _key(job: Job, refs: dict):
+    """What the jobs of one compiled call share: the model's numerics, the kernel, the array
+    sizes, the run's length and sample time, ideal or noisy sensors, and the reference samples
+    (the same array, or an equal one: `refs` numbers each distinct sample sequence once)."""
+    r = np.ascontiguousarray(job.r)
+    k = refs.setdefault((r.shape, r.dtype.str, r.tobytes()), len(refs))
     return (id(job.plant.kernels), id(job.kernel), job.cp.size, job.cs.size, len(job.names),
-            job.n, job.Ts, job.sensors.ideal, id(job.r))
+            job.n, job.Ts, job.sensors.ideal, k)
 
 
 def run_jobs(jobs, outputs, bounds=None) -> list:
@@ -70,11 +75,12 @@ def run_jobs(jobs, outputs, bounds=None) -> list:
     """
     from ..ensemble.outputs import segment_bounds
     groups: dict = {}
+    refs: dict = {}
     for i, job in enumerate(jobs):
         if not job.compiled or job.every != 1:
             raise ValueError("run_jobs runs compiled controllers with record_every = 1; "
                              f"job {i} is not one")
-        groups.setdefault(_key(job), []).append(i)
+        groups.setdefault(_key(job, refs), []).append(i)
     out = [None] * len(jobs)
     bands = np.asarray(outputs.bands, dtype=float)
     for idx in groups.values():
