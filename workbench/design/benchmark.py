@@ -19,7 +19,9 @@ Rows (all SI, metrics of :mod:`workbench.metrics`):
   [4 pi, 8 pi] s.
 * :attr:`Benchmark.edge_rows`: one per edge of every pulse run (:func:`~workbench.metrics.edge_metrics`).
 
-:func:`targets` turns them into the issue's target table.
+:func:`targets` turns them into the issue's target table, :func:`relative_targets_rows` adds the
+targets stated against each rig's own valve limit (:mod:`workbench.design.targets`) from the
+kept runs.
 
 Examples
 --------
@@ -41,7 +43,8 @@ from .. import metrics
 from .._checks import choice, integer, number
 from ..params import ServoParams
 
-__all__ = ["Benchmark", "benchmark", "targets", "BANDS", "SINE_WINDOW", "TARGETS", "NOISY_BAND"]
+__all__ = ["Benchmark", "benchmark", "targets", "relative_targets_rows", "BANDS", "SINE_WINDOW",
+           "TARGETS", "NOISY_BAND"]
 
 #: The bands [m] of the pulse metrics: 1 mm, 0.1 mm (the noisy target), 0.05 mm.
 BANDS = (1e-3, 1e-4, 5e-5)
@@ -256,4 +259,48 @@ def targets(bench: Benchmark, preset: str = "consistent", pid: str | None = None
             row[n] = (r, r >= T["iae_ratio"]) if n == pid else (r, None)
         row[pid] = (ratio, ratio >= T["iae_ratio"])
         rows.append(row)
+    return rows
+
+
+def relative_targets_rows(bench: Benchmark, preset: str = "consistent") -> list:
+    """The two targets that the relative set states differently (:data:`~workbench.design.
+    targets.RELATIVE_TARGETS`), for every controller of `bench` on `preset`, in the form of
+    :func:`targets`' rows: the rise against 1.1 x the rig's valve-limited rise (worst ratio
+    over the edges), and the band (0.05 mm ideal, 0.1 mm noisy) held from max(1 s, the valve
+    limit's 90 % arrival + 0.5 s) after each edge (worst abs(e) from then on). Overshoot,
+    end stops and the sine are the same in both sets (:func:`targets`). Needs the pulse runs
+    kept (``benchmark(..., keep_runs=True)``).
+
+    Returns
+    -------
+    list of dict
+        ``key``, ``target`` and per controller ``(value, met)``.
+    """
+    from .targets import RELATIVE_TARGETS as R
+    from .targets import edge_targets
+
+    names = list(dict.fromkeys(r["controller"] for r in bench.select(preset=preset)))
+    if not bench.runs:
+        raise ValueError("relative_targets_rows needs the runs: call benchmark(..., "
+                         "keep_runs=True)")
+    rows = [dict(key="rel_rise", target=f"10-90 % rise <= {R['rise_factor']:g} x the rig's "
+                 "valve-limited rise on every edge (worst ratio)"),
+            dict(key="rel_fine_ideal", target=f"within {R['band'] * 1e3:g} mm from max("
+                 f"{R['within']:g} s, valve-limited 90 % arrival + {R['after_arrival']:g} s) "
+                 "after each edge, ideal sensor (worst abs(e) from then on)"),
+            dict(key="rel_fine_noisy", target=f"the same within {NOISY_BAND * 1e3:g} mm, "
+                 "noisy sensor (worst abs(e))")]
+    for n in names:
+        ideal = edge_targets(bench.runs[(n, preset, "pulse", "ideal")])
+        ratio = max(r["rise_ratio"] for r in ideal)
+        rows[0][n] = (ratio, all(r["rise_ok"] for r in ideal))
+        rows[1][n] = (max(r["max_abs_error_after"] for r in ideal),
+                      all(r["band_ok"] for r in ideal))
+        if (n, preset, "pulse", "noisy") in bench.runs:
+            noisy = edge_targets(bench.runs[(n, preset, "pulse", "noisy")],
+                                 targets=dict(band=NOISY_BAND))
+            rows[2][n] = (max(r["max_abs_error_after"] for r in noisy),
+                          all(r["band_ok"] for r in noisy))
+        else:
+            rows[2][n] = (math.nan, None)
     return rows
