@@ -295,12 +295,13 @@ class _Cache:
         self.data = {}
         self.lock = threading.Lock()
 
-    def get(self, params, y0):
+    def get(self, params, y0, model=None):
         from ..model import Plant, operating_point
-        key = (params, y0)
+        key = (params, y0, model)
         hit = self.data.get(key)
         if hit is None:
-            hit = (Plant(params), operating_point(params, y0))
+            hit = ((Plant(params), operating_point(params, y0)) if model is None else
+                   (Plant(params, model), operating_point(params, y0, model=model)))
             with self.lock:
                 if len(self.data) >= self.size:
                     self.data.pop(next(iter(self.data)))
@@ -324,12 +325,13 @@ def run_one(spec, run, cache=None):
     cache = _CACHE if cache is None else cache
     try:
         params = spec.make_params(run)
-        plant, op = cache.get(params, spec.y0)
+        model = spec.make_model(run)
+        plant, op = cache.get(params, spec.y0, None if model.is_base else model)
         controller = spec.make_controller(run)
         reference = spec.make_reference(run)
         sensors = spec.make_sensors(run)
         res = simulate(plant, controller, reference, spec.t_end, x0=op.x, Ts=spec.Ts,
-                       nsub=spec.nsub, u0=op.u, sensors=sensors)
+                       nsub=spec.make_nsub(run), u0=op.u, sensors=sensors)
     except SimulationError as exc:
         part = exc.result
         trace = _trace(part, spec.outputs) if part is not None and part.t.size else None

@@ -9,7 +9,10 @@ A specification says which runs to make and how to build each one:
 * the **reference**: a :class:`~workbench.reference.Reference`, or a factory (e.g.
   ``wb.reference.pulse``) called with the run's reference settings;
 * the run's length ``t_end``, sample time ``Ts``, RK4 substeps ``nsub``, start position
-  ``y0`` (the operating point there), ``sensors`` and what to keep (:class:`Outputs`).
+  ``y0`` (the operating point there), ``sensors``, the model options ``model``
+  (:class:`~workbench.ModelOptions`, the paper's model by default) and what to keep
+  (:class:`Outputs`). A :class:`Cases` entry may carry its own ``model`` and ``nsub`` (e.g.
+  the LuGre law with the substeps it needs).
 
 Three kinds:
 
@@ -74,13 +77,16 @@ _FIELDS = tuple(f.name for f in dataclasses.fields(ServoParams))
 @dataclasses.dataclass(frozen=True)
 class Run:
     """One run of an ensemble: its index, the values that make it (``inputs``, the row's input
-    columns) and how they split into parameter changes, controller and reference keywords."""
+    columns) and how they split into parameter changes, controller and reference keywords,
+    and the run's own model options and substeps (None: the specification's)."""
 
     index: int
     inputs: dict
     params: dict
     gains: dict
     settings: dict
+    model: object = None
+    nsub: object = None
 
 
 # ------------------------------------------------------------------------------ checks
@@ -225,7 +231,8 @@ class Specification:
     def __init__(self, controller, *, controller_args=None, reference=None,
                  reference_args=None, base=None, t_end: float = 40.0, Ts: float = 1e-3,
                  nsub: int = DEFAULT_NSUB, y0: float = 0.0, sensors=None, seed: int = 0,
-                 outputs=None):
+                 outputs=None, model=None):
+        from ..options import ModelOptions
         from ..simulate.sensors import Sensors
         if not callable(controller):
             raise TypeError(f"controller must be a factory (a callable returning a "
@@ -249,6 +256,7 @@ class Specification:
         if self.Ts > self.t_end:
             raise ValueError(f"Ts must be <= t_end = {self.t_end:g} s, got {self.Ts:g}")
         self.nsub = integer("nsub", nsub, minimum=1)
+        self.model = ModelOptions.coerce(model)
         self.y0 = number("y0", y0, "m")
         if not abs(self.y0) < self.base.y_max:
             raise ValueError(f"y0 must be inside the stroke (-{self.base.y_max:g}, "
@@ -309,6 +317,14 @@ class Specification:
     def make_params(self, run: Run) -> ServoParams:
         return self.base.replace(**run.params) if run.params else self.base
 
+    def make_model(self, run: Run):
+        """The run's model options (its own, or the specification's)."""
+        return self.model if run.model is None else run.model
+
+    def make_nsub(self, run: Run) -> int:
+        """The run's RK4 substeps (its own, or the specification's)."""
+        return self.nsub if run.nsub is None else run.nsub
+
     def make_controller(self, run: Run):
         return self.controller(**self.controller_args, **run.gains)
 
@@ -335,7 +351,7 @@ class Specification:
             rd = dict(name=ref.name, settings=ref.settings)
         else:
             rd = dict(factory=callable_name(ref), args=self.reference_args)
-        return dict(kind=self.kind, n_runs=self.n_runs, dims=list(self.dims),
+        d = dict(kind=self.kind, n_runs=self.n_runs, dims=list(self.dims),
                     controller=dict(factory=callable_name(self.controller),
                                     args=self.controller_args),
                     reference=rd, base=self.base.as_dict(), t_end=self.t_end, Ts=self.Ts,
@@ -343,6 +359,9 @@ class Specification:
                     sensors=None if self.sensors is None else
                     {k: v for k, v in self.sensors.settings.items() if k != "seed"},
                     seed=self.seed, outputs=self.outputs.as_dict())
+        if not self.model.is_base:           # (kept out otherwise: records stay as they were)
+            d["model"] = self.model.as_dict()
+        return d
 
     def __repr__(self):
         return f"<{type(self).__name__}: {self.n_runs} runs over {', '.join(self.dims)}>"
@@ -563,7 +582,9 @@ class Cases(Specification):
     cases : list of dict
         One dict per run; its names are controller arguments (``gains``), ServoParams fields
         or reference settings, told apart by name (a name must not be two of those). An
-        empty dict is the base run.
+        empty dict is the base run. Two names are reserved: ``model`` (the case's model
+        options, a :class:`~workbench.ModelOptions` or a dict of them; its column holds the
+        tag) and ``nsub`` (its RK4 substeps).
     labels : list of str, optional
         One label per case (the ``case`` column; default ``"0"``, ``"1"``, ...).
     **common
@@ -589,13 +610,26 @@ class Cases(Specification):
         ref_names = set()
         if not isinstance(self.reference, Reference):
             ref_names = _parameters(self.reference, "reference")[0]
+        from ..options import ModelOptions
+
         self.cases = []
-        gains, params, settings = {}, {}, {}
+        gains, params, settings, runopt = {}, {}, {}, {}
         for j, case in enumerate(cases):
             entry = f"cases[{j}]"
             case = _kwargs(entry, case)
-            split = dict(gains={}, params={}, settings={})
+            split = dict(gains={}, params={}, settings={}, run={})
             for k, v in case.items():
+                if k == "model":
+                    try:
+                        split["run"]["model"] = ModelOptions.coerce(v)
+                    except (TypeError, ValueError) as exc:
+                        raise type(exc)(f"{entry}['model']: {exc}") from None
+                    runopt["model"] = True
+                    continue
+                if k == "nsub":
+                    split["run"]["nsub"] = integer(f"{entry}['nsub']", v, minimum=1)
+                    runopt["nsub"] = True
+                    continue
                 where = [g for g, ok in (("params", k in _FIELDS),
                                          ("gains", k in ctrl_names),
                                          ("settings", k in ref_names)) if ok]
@@ -625,7 +659,7 @@ class Cases(Specification):
         if len(set(labels)) != len(labels):
             raise ValueError(f"labels must be distinct, got {show(labels)}")
         self.labels = labels
-        self._names = list(gains) + list(params) + list(settings)
+        self._names = list(gains) + list(params) + list(settings) + list(runopt)
 
     @property
     def dims(self):
@@ -639,8 +673,13 @@ class Cases(Specification):
         i = integer("i", i, minimum=0, maximum=len(self.cases) - 1)
         c = self.cases[i]
         inputs = {"case": self.labels[i]}
+        ro = c["run"]
         for k in self._names:
-            if k in c["params"]:
+            if k == "model":
+                inputs[k] = ro.get("model", self.model).tag
+            elif k == "nsub":
+                inputs[k] = ro.get("nsub", self.nsub)
+            elif k in c["params"]:
                 inputs[k] = c["params"][k]
             elif k in c["gains"] or k in c["settings"]:
                 inputs[k] = c["gains"].get(k, c["settings"].get(k))
@@ -648,10 +687,15 @@ class Cases(Specification):
                 inputs[k] = getattr(self.base, k)
             else:
                 inputs[k] = self.controller_args.get(k, self.reference_args.get(k, math.nan))
-        return Run(i, inputs, dict(c["params"]), dict(c["gains"]), dict(c["settings"]))
+        return Run(i, inputs, dict(c["params"]), dict(c["gains"]), dict(c["settings"]),
+                   ro.get("model"), ro.get("nsub"))
 
     def as_dict(self):
         d = super().as_dict()
         d.update(labels=list(self.labels),
-                 cases=[{**c["gains"], **c["params"], **c["settings"]} for c in self.cases])
+                 cases=[{**c["gains"], **c["params"], **c["settings"],
+                         **({"model": c["run"]["model"].as_dict()} if "model" in c["run"]
+                            else {}),
+                         **({"nsub": c["run"]["nsub"]} if "nsub" in c["run"] else {})}
+                        for c in self.cases])
         return d
