@@ -12,7 +12,8 @@ from ._numba_cache import configure as _configure_numba_cache
 _configure_numba_cache()
 
 from . import reference  # noqa: E402
-from .controllers import (CentreInverse, CompiledController, ForceCascade,  # noqa: E402
+from .controllers import (ADRC, AdaptiveFriction, BandHold, CentreInverse,  # noqa: E402
+                          CompiledController, ExtendedStateObserver, ForceCascade,
                           FrictionFeedForward, IncrementalPID, InPositionHold, Layout, OpenLoop,
                           PositionalPID, RBFNetwork, RBFTunedPID, SlidingMode, StateFeedback,
                           position_only)
@@ -26,8 +27,8 @@ __all__ = ["ServoParams", "ParameterError", "ERRATA_FIELDS", "ModelOptions", "Si
            "symbolic",
            "reference", "Plant", "operating_point", "OperatingPoint", "IncrementalPID",
            "OpenLoop", "RBFNetwork", "RBFTunedPID", "PositionalPID", "StateFeedback",
-           "ForceCascade", "SlidingMode", "CentreInverse", "FrictionFeedForward",
-           "InPositionHold", "design",
+           "ForceCascade", "SlidingMode", "ADRC", "CentreInverse", "FrictionFeedForward",
+           "InPositionHold", "AdaptiveFriction", "BandHold", "ExtendedStateObserver", "design",
            "CompiledController", "Layout", "position_only", "Sensors", "PressureSensor",
            "simulate", "SimulationResult", "read_csv", "estimation", "SensorModel",
            "VelocityEstimator", "linear", "linearize", "metrics", "calibration",

@@ -73,7 +73,8 @@ from ..model.valve import U_CENTRE, U_MAX, U_MIN
 from ..params import ServoParams
 
 __all__ = ["CentreInverse", "FrictionFeedForward", "InPositionHold", "centre_inverse",
-           "friction_ff", "hold_update", "reference_rate", "clip", "HOLD_STATES"]
+           "friction_ff", "hold_update", "reference_rate", "clip", "flow_opening", "HOLD_STATES",
+           "HOLD_PARAMS"]
 
 
 @jit(inline="always")
@@ -107,6 +108,34 @@ def friction_ff(fp, e, v_hat):
 
 #: State block of the hold: [holding (0/1), held force [N]].
 HOLD_STATES = ("holding", "f_hold")
+#: Parameter block of a hold: the entry and release errors [m], the entry speed [m/s], the
+#: held force's limit [N], the kind (0: :class:`InPositionHold`, 1:
+#: :class:`~workbench.controllers.adaptive.BandHold`) and the force-loop gain factor while
+#: holding [-].
+HOLD_PARAMS = ("e_in", "e_out", "v_in", "f_limit", "kind", "gain")
+
+
+@jit(inline="always")
+def flow_opening(s, q1, q2, q3, q4):
+    """The valve opening [V] (signed, |a| <= 5) whose measured flow ``q(a)`` (Eq. 4's
+    polynomial [L/min]) equals ``q1 |s|``: the effective opening s [V] read in volts of the
+    valve's small-opening flow gain (flow linearisation). Beyond the full flow, 5 V."""
+    target = q1 * abs(s)
+    if target <= 0.0:
+        a = 0.0
+    elif target >= (((q4 * 5.0 + q3) * 5.0 + q2) * 5.0 + q1) * 5.0:
+        a = 5.0
+    else:
+        lo = 0.0
+        hi = 5.0
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if (((q4 * mid + q3) * mid + q2) * mid + q1) * mid < target:
+                lo = mid
+            else:
+                hi = mid
+        a = 0.5 * (lo + hi)
+    return a if s >= 0.0 else -a
 
 
 @jit(inline="always")
@@ -290,10 +319,11 @@ class InPositionHold:
         number("f_frac", self.f_frac, "-", positive=True, hi=1.0)
 
     def pack(self, Fsfmax: float) -> np.ndarray:
-        """[e_in, e_out, v_in, f_frac Fsfmax] for :func:`hold_update`."""
-        return np.array([self.e_in, self.e_out, self.v_in, self.f_frac * Fsfmax])
+        """[e_in, e_out, v_in, f_frac Fsfmax, kind 0, gain 1] (:data:`HOLD_PARAMS`) for
+        :func:`hold_update`."""
+        return np.array([self.e_in, self.e_out, self.v_in, self.f_frac * Fsfmax, 0.0, 1.0])
 
     @staticmethod
     def off() -> np.ndarray:
         """The packed block of no hold."""
-        return np.zeros(4)
+        return np.zeros(len(HOLD_PARAMS))

@@ -21,8 +21,26 @@ acceleration noise of std ``accel_std`` [m/s^2] (the Q of filterpy's
 ``Q_discrete_white_noise``) and measurement noise ``sigma_z`` [m]
 (scipy ``solve_discrete_are``); the same gain serves ideal and noisy sensors. The first call
 initialises y_hat = z, v_hat = 0.
+
+Extended-state observer (:class:`ExtendedStateObserver`)
+--------------------------------------------------------
+The ESO of active disturbance rejection assumes nothing of the friction: it estimates it. Its
+model is ``dy/dt = v``, ``dv/dt = b0 Fp + d``, ``dd/dt = 0`` with ``b0 = 1 / m0`` [1/kg] and
+the *total disturbance* d [m/s^2] (friction, mass error, the unmodelled rest), so that
+``-m0 d_hat`` [N] is the lumped force the slider feels besides the pressure force. Sampled with
+the pressure force held over the interval and corrected with the measured position::
+
+    a     = b0 Fp(k-1) + d_hat
+    y-    = y_hat + Ts v_hat + Ts^2 a / 2,   v- = v_hat + Ts a
+    y_hat = y- + L1 (z - y-),   v_hat = v- + L2 (z - y-),   d_hat = d_hat + L3 (z - y-)
+
+The gain is the bandwidth parametrisation of Gao (2003) in discrete time: the three poles of
+the estimation error, the eigenvalues of ``(I - L C) Phi``, all at ``exp(-omega_o Ts)``
+(Ackermann's formula on the pair (Phi, C Phi)); omega_o [rad/s] is the one tuning knob.
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -30,31 +48,37 @@ from .._checks import choice, number
 from .._jit import jit
 from ..params import ServoParams
 
-__all__ = ["VelocityObserver", "observe", "kalman_gain", "OBS_PARAMS", "OBS_STATES"]
+__all__ = ["VelocityObserver", "ExtendedStateObserver", "observe", "kalman_gain",
+           "eso_gains", "OBS_PARAMS", "OBS_STATES", "MODEL_CV", "MODEL_FORCE", "MODEL_ESO"]
 
 #: Layout of the observer's parameter block (a slice of a controller's cp).
-OBS_PARAMS = ("Ts", "l1", "l2", "mass", "Fsfmax", "Fdf", "beta", "Dv", "model")
+OBS_PARAMS = ("Ts", "l1", "l2", "mass", "Fsfmax", "Fdf", "beta", "Dv", "model", "l3")
 #: Layout of its state block (a slice of a controller's cs).
-OBS_STATES = ("y_hat", "v_hat", "fp_prev", "primed")
-_TS, _L1, _L2, _M, _FSF, _FDF, _BETA, _DV, _MODEL = range(len(OBS_PARAMS))
-_YH, _VH, _FP, _PRIMED = range(len(OBS_STATES))
+OBS_STATES = ("y_hat", "v_hat", "fp_prev", "primed", "d_hat")
+_TS, _L1, _L2, _M, _FSF, _FDF, _BETA, _DV, _MODEL, _L3 = range(len(OBS_PARAMS))
+_YH, _VH, _FP, _PRIMED, _DH = range(len(OBS_STATES))
+#: Model codes of the observer block: constant velocity, force-aided, extended state.
+MODEL_CV, MODEL_FORCE, MODEL_ESO = 0.0, 1.0, 2.0
 
 
 @jit
 def observe(op, os, z, fp):
     """One observer update (compiled): measured position z [m], measured pressure force fp [N]
     at this sample. op: parameters (:data:`OBS_PARAMS`), os: state (:data:`OBS_STATES`,
-    updated in place). Returns (y_hat [m], v_hat [m/s])."""
+    updated in place). Returns (y_hat [m], v_hat [m/s]); the ESO's d_hat [m/s^2] is os[4]."""
     if os[_PRIMED] == 0.0:
         os[_YH] = z
         os[_VH] = 0.0
         os[_FP] = fp
         os[_PRIMED] = 1.0
+        os[_DH] = -fp / op[_M] if op[_MODEL] == MODEL_ESO else 0.0   # at rest: d balances Fp
         return z, 0.0
     Ts = op[_TS]
     vh = os[_VH]
     a = 0.0
-    if op[_MODEL] != 0.0:
+    if op[_MODEL] == MODEL_ESO:
+        a = os[_FP] / op[_M] + os[_DH]
+    elif op[_MODEL] != MODEL_CV:
         f = os[_FP]
         fs = op[_FSF]
         if abs(vh) > op[_DV]:
@@ -69,6 +93,7 @@ def observe(op, os, z, fp):
     innov = z - ym
     os[_YH] = ym + op[_L1] * innov
     os[_VH] = vm + op[_L2] * innov
+    os[_DH] = os[_DH] + op[_L3] * innov
     os[_FP] = fp
     return os[_YH], os[_VH]
 
@@ -154,17 +179,20 @@ class VelocityObserver:
         l1, l2 = self.gains(Ts)
         p = self.params
         op = np.array([Ts, l1, l2, p.mass, p.Fsfmax, p.Fdf, p.beta, p.Dv,
-                       1.0 if self.model == "force" else 0.0])
+                       MODEL_FORCE if self.model == "force" else MODEL_CV, 0.0])
         return op, np.zeros(len(OBS_STATES))
 
     @property
     def settings(self) -> dict:
         return dict(model=self.model, accel_std=self.accel_std, sigma_z=self.sigma_z)
 
+    #: States of :meth:`linear`'s update.
+    n_states = 3
+
     def linear(self, Ts: float):
         """The observer as a linear update in slip without the Coulomb term (for the
         frozen-gain analysis): ``g(xo, y, F) -> (xo_next, y_hat, v_hat)`` with
-        xo = [y_hat, v_hat, F_prev]."""
+        xo = [y_hat, v_hat, F_prev] (:attr:`n_states` entries)."""
         l1, l2 = self.gains(Ts)
         m, beta, aided = self.params.mass, self.params.beta, self.model == "force"
 
@@ -178,3 +206,99 @@ class VelocityObserver:
             return np.array([yn, vn, F]), yn, vn
         return g
 
+
+
+def eso_gains(Ts: float, omega_o: float) -> np.ndarray:
+    """The ESO's gain [L1 [-], L2 [1/s], L3 [1/s^2]] placing the three poles of its estimation
+    error at ``exp(-omega_o Ts)`` (module notes).
+
+    Examples
+    --------
+    >>> L = eso_gains(1e-3, 300.0)
+    >>> [round(float(v), 4) for v in L]
+    [0.5934, 175.4097, 17410.5865]
+    >>> Phi = np.array([[1, 1e-3, 5e-7], [0, 1, 1e-3], [0, 0, 1]])
+    >>> C = np.array([[1.0, 0.0, 0.0]])
+    >>> char = np.poly((np.eye(3) - np.outer(L, C)) @ Phi)      # (z - exp(-0.3))^3
+    >>> bool(np.allclose(char, np.poly([np.exp(-0.3)] * 3), rtol=0, atol=1e-12))
+    True
+    """
+    Ts = number("Ts", Ts, "s", positive=True)
+    omega_o = number("omega_o", omega_o, "rad/s", positive=True)
+    Phi = np.array([[1.0, Ts, 0.5 * Ts * Ts], [0.0, 1.0, Ts], [0.0, 0.0, 1.0]])
+    CP = np.array([1.0, Ts, 0.5 * Ts * Ts])               # C Phi, C = [1, 0, 0]
+    O = np.vstack([CP, CP @ Phi, CP @ Phi @ Phi])
+    M = Phi - math.exp(-omega_o * Ts) * np.eye(3)
+    return (M @ M @ M) @ np.linalg.solve(O, np.array([0.0, 0.0, 1.0]))
+
+
+class ExtendedStateObserver(VelocityObserver):
+    """Extended-state observer on [y, v, d] with the measured pressure force as its input
+    (module notes): it estimates the lumped disturbance force, friction included, instead of
+    assuming a friction law.
+
+    Parameters
+    ----------
+    params : ServoParams, optional
+        Only the moving mass m0 = ``params.mass`` [kg] is used (b0 = 1/m0). Default: the
+        consistent preset.
+    omega_o : float
+        Observer bandwidth [rad/s]: the estimation error's triple pole. Default 300.
+    mass : float, optional
+        Override of m0 [kg].
+
+    Examples
+    --------
+    >>> eso = ExtendedStateObserver(omega_o=300.0)
+    >>> op, os = eso.pack(1e-3)
+    >>> observe(op, os, 0.0, 20.0)                     # first call: at rest, d = -Fp/m0
+    (0.0, 0.0)
+    >>> round(float(os[4]), 6)                          # [m/s^2]
+    -40.0
+    >>> ExtendedStateObserver(omega_o=0.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: omega_o must be > 0 rad/s, got 0.0
+    """
+
+    #: States of :meth:`linear`'s update.
+    n_states = 4
+
+    def __init__(self, params: ServoParams | None = None, omega_o: float = 300.0,
+                 mass: float | None = None):
+        self.params = ServoParams.coerce(params)
+        self.model = "eso"
+        self.omega_o = number("omega_o", omega_o, "rad/s", positive=True)
+        self.mass = self.params.mass if mass is None else number("mass", mass, "kg",
+                                                                 positive=True)
+
+    def gains(self, Ts: float):
+        """(L1 [-], L2 [1/s], L3 [1/s^2]) at the sample time Ts [s]."""
+        return tuple(float(v) for v in eso_gains(Ts, self.omega_o))
+
+    def pack(self, Ts: float):
+        """(op, os): the parameter block and a fresh state block for :func:`observe`."""
+        l1, l2, l3 = self.gains(Ts)
+        p = self.params
+        op = np.array([Ts, l1, l2, self.mass, p.Fsfmax, p.Fdf, p.beta, p.Dv, MODEL_ESO, l3])
+        return op, np.zeros(len(OBS_STATES))
+
+    @property
+    def settings(self) -> dict:
+        return dict(model="eso", omega_o=self.omega_o, mass=self.mass)
+
+    def linear(self, Ts: float):
+        """The ESO as a linear update (exact: it is linear): ``g(xo, y, F) -> (xo_next,
+        y_hat, v_hat)`` with xo = [y_hat, v_hat, F_prev, d_hat]."""
+        l1, l2, l3 = self.gains(Ts)
+        b0 = 1.0 / self.mass
+
+        def g(xo, y, F):
+            yh, vh, F1, dh = xo
+            acc = b0 * F1 + dh
+            ym = yh + Ts * vh + 0.5 * Ts * Ts * acc
+            vm = vh + Ts * acc
+            inn = y - ym
+            yn, vn = ym + l1 * inn, vm + l2 * inn
+            return np.array([yn, vn, F, dh + l3 * inn]), yn, vn
+        return g

@@ -13,6 +13,9 @@ name                   controller
 ``cascade``            force cascade with centre inverse, friction feed-forward and hold, tuned
 ``sliding``            sliding mode over a model-inverting force loop
 ``lqr``                PVA + I state feedback, LQR design
+``adrc``               active disturbance rejection: ESO + bandwidth-parametrised law
+``cascade-adaptive``   force cascade with learned friction levels, ESO and band hold
+``sliding-adaptive``   sliding mode with learned friction levels, ESO and band hold
 =====================  ======================================================================
 
 A specification names a controller (one of the names above, or a class name such as
@@ -37,6 +40,7 @@ import tomllib
 from pathlib import Path
 
 from .._checks import show
+from .adrc import ADRC
 from .force_cascade import ForceCascade
 from .pid import IncrementalPID
 from .positional_pid import PositionalPID
@@ -57,6 +61,9 @@ NAMES = {
     "cascade": (ForceCascade, "tuned", "force cascade, tuned"),
     "sliding": (SlidingMode, "design", "sliding mode with a boundary layer"),
     "lqr": (StateFeedback, "lqr", "PVA + I state feedback, LQR design"),
+    "adrc": (ADRC, "design", "active disturbance rejection (ESO), bandwidth-parametrised"),
+    "cascade-adaptive": (ForceCascade, "adaptive", "force cascade, learned friction"),
+    "sliding-adaptive": (SlidingMode, "adaptive", "sliding mode, learned friction"),
 }
 #: Class name -> class, for specifications that give every argument.
 CLASSES = {c.__name__: c for c, _, _ in NAMES.values()}
@@ -84,6 +91,9 @@ def _construct(cls, ctor, where: str, params, overrides: dict):
     if params is not None and "params" not in kw and _accepts(init, "params"):
         kw["params"] = params
     allowed = set(inspect.signature(init).parameters) - {"self"}
+    if target is not cls:                 # a preset's own keywords (e.g. omega_o)
+        allowed |= {n for n, p in inspect.signature(target).parameters.items()
+                    if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)}
     unknown = sorted(k for k in kw if k not in allowed and k != "params")
     if unknown:
         names = ", ".join(sorted(allowed - {"params", "kw", "front_kw"}))

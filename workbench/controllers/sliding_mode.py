@@ -37,8 +37,10 @@ from .._checks import integer, number
 from .._jit import jit
 from ..model.valve import U_CENTRE
 from .base import Y
-from ._frontend import F_DF, F_DR, F_N, FrontEnd, FrontEndController, S_HOLD, front, output
+from ._frontend import (F_DF, F_DR, F_N, S_AD, S_N, FrontEnd, FrontEndController, S_HOLD,
+                        front, output)
 from ._linear import matrices
+from .adaptive import ADAPT_INTERNALS, ADAPT_UNITS, AdaptiveFriction, record_levels
 from .compensators import centre_inverse, clip
 
 __all__ = ["SlidingMode", "sliding_mode_step", "force_rate"]
@@ -71,7 +73,7 @@ def sliding_mode_step(cp, cs, r, meas, rec):
     fc = cp[N_OWN:N_OWN + F_N]
     pv = cp[N_OWN + F_N:]
     fs = cs[N_SOWN:]
-    e, eh, vh, rdot, fp, fff, holding = front(fc, fs, r, meas)
+    e, eh, vh, rdot, fp, fff, holding, stuck, gain = front(fc, fs, r, meas)
     edot = rdot - vh
     sig = edot + cp[LAM] * e
     if holding:
@@ -80,7 +82,7 @@ def sliding_mode_step(cp, cs, r, meas, rec):
     else:
         fstar = clip(fff + cp[MASS] * cp[LAM] * edot + cp[K] * clip(sig / cp[PHI], -1.0, 1.0),
                      -cp[FMAX], cp[FMAX])
-    target = cp[LAMF] * (fstar - fp)
+    target = cp[LAMF] * gain * (fstar - fp)
     z, pa, pb = meas[Y], meas[1], meas[2]
     lo = -(U_CENTRE - fc[F_DR])
     hi = U_CENTRE - fc[F_DF]
@@ -96,7 +98,7 @@ def sliding_mode_step(cp, cs, r, meas, rec):
             else:
                 hi = mid
         s = 0.5 * (lo + hi)
-    v, u = output(fc, s)
+    v, u = output(fc, s, False)       # s is the model's opening: never read as a flow
     rec[0] = e
     rec[1] = vh
     rec[2] = sig
@@ -104,6 +106,7 @@ def sliding_mode_step(cp, cs, r, meas, rec):
     rec[4] = fp
     rec[5] = 1.0 if holding else 0.0
     rec[6] = s
+    record_levels(fs[S_AD:S_N], rec, 7)
     return u
 
 
@@ -163,6 +166,9 @@ class SlidingMode(FrontEndController):
         if "centre" in front_kw:
             raise TypeError("SlidingMode always uses the centre inverse; no centre= argument")
         self.front = FrontEnd(params, observer, True, friction, hold, **front_kw)
+        if isinstance(self.front.friction, AdaptiveFriction):     # record the learned levels
+            self.internals = type(self).internals + ADAPT_INTERNALS
+            self.internals_units = {**type(self).internals_units, **ADAPT_UNITS}
 
     @classmethod
     def design(cls, **kw) -> "SlidingMode":
@@ -171,6 +177,16 @@ class SlidingMode(FrontEndController):
         on the consistent preset (phi 0.1-1 m/s, lam 80-250 1/s, lam_F 150-300 1/s all position
         within 0.031 mm); it meets the positioning targets on both presets."""
         return cls(**kw)
+
+    @classmethod
+    def adaptive(cls, params=None, *, omega_o: float | None = None, **kw) -> "SlidingMode":
+        """The sliding mode that learns its friction (:mod:`workbench.controllers.adaptive`):
+        the design's gains with an extended-state observer (omega_o 300 rad/s), adaptive
+        friction levels with the stick supervisor and the breakaway boost, and the band hold
+        (its gain scales lam_F while holding). `params` is the design model (its friction
+        values are the adaptation's prior only)."""
+        from .adaptive import learning_pieces
+        return cls(**learning_pieces(params, "sliding_adaptive", {}, omega_o, kw))
 
     def __repr__(self):
         return (f"SlidingMode(lam={self.lam:g}, k={self.k:g}, phi={self.phi:g}, "
@@ -195,15 +211,16 @@ class SlidingMode(FrontEndController):
 
     def linear_part(self, Ts: float = 1e-3):
         """The linearisation at rest (module docstring): a force cascade with the gains the
-        boundary layer and the inner inversion give; state [y_hat, v_hat, F_prev]."""
+        boundary layer and the inner inversion give; state: the observer's."""
         Ts = number("Ts", Ts, "s", positive=True)
         obs = self.front.observer.linear(Ts)
+        no = self.front.observer.n_states
         bu, cv = self.rate_gains()
         kp = self.k * self.lam / self.phi
         kd = self.front.params.mass * self.lam + self.k / self.phi
         kf, kv = self.lam_f / bu, cv / bu
 
         def f(xc, m):
-            xo, yh, vh = obs(xc[:3], m[0], m[1])
+            xo, yh, vh = obs(xc[:no], m[0], m[1])
             return xo, kf * (-kp * m[0] - kd * vh - m[1]) + kv * vh
-        return matrices(f, 3)
+        return matrices(f, no)

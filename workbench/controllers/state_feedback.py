@@ -41,12 +41,12 @@ def state_feedback_step(cp, cs, r, meas, rec):
     v_hat [m/s], Fp [N], F_ff [N], x_i [m s], holding [-], s [V]]. Returns u [V]."""
     fc = cp[N_OWN:N_OWN + F_N]
     fs = cs[N_SOWN:]
-    e, eh, vh, rdot, fp, fff, holding = front(fc, fs, r, meas)
+    e, eh, vh, rdot, fp, fff, holding, stuck, gain = front(fc, fs, r, meas)
     if holding:
-        s = cp[KF] * (fs[S_HOLD + 1] - fp)
+        s = cp[KF] * gain * (fs[S_HOLD + 1] - fp)
     else:
         s = cp[KY] * e + cp[KV] * (rdot - vh) - cp[KF] * (fp - fff) - cp[KI] * cs[S_XI]
-    v, u = output(fc, s)
+    v, u = output(fc, s, rdot == 0.0)
     rec[0] = e
     rec[1] = vh
     rec[2] = fp
@@ -54,7 +54,7 @@ def state_feedback_step(cp, cs, r, meas, rec):
     rec[4] = cs[S_XI]
     rec[5] = 1.0 if holding else 0.0
     rec[6] = s
-    if not holding and abs(e) > cp[EIDB]:
+    if not holding and not stuck and abs(e) > cp[EIDB]:
         inc = -fc[F_TS] * e
         push = -cp[KI] * inc
         if not ((v > fc[F_UMAX] and push > 0.0) or (v < fc[F_UMIN] and push < 0.0)):
@@ -136,13 +136,14 @@ class StateFeedback(FrontEndController):
                 f"k_i={self.k_i:.6g})")
 
     def linear_part(self, Ts: float = 1e-3):
-        """(Ac, Bc, Cc, Dc) without FF, hold, limits: state [y_hat, v_hat, F_prev, x_i]."""
+        """(Ac, Bc, Cc, Dc) without FF, hold, limits: state [the observer's, x_i]."""
         Ts = number("Ts", Ts, "s", positive=True)
         obs = self.front.observer.linear(Ts)
+        no = self.front.observer.n_states
         ky, kv, kf, ki = self.gains
 
         def f(xc, m):
-            xo, yh, vh = obs(xc[:3], m[0], m[1])
-            u = -ky * m[0] - kv * vh - kf * m[1] - ki * xc[3]
-            return np.concatenate([xo, [xc[3] + Ts * m[0]]]), u
-        return matrices(f, 4)
+            xo, yh, vh = obs(xc[:no], m[0], m[1])
+            u = -ky * m[0] - kv * vh - kf * m[1] - ki * xc[no]
+            return np.concatenate([xo, [xc[no] + Ts * m[0]]]), u
+        return matrices(f, no + 1)
