@@ -30,6 +30,14 @@ simulated on ``engine``:
 * or a callable ``engine(cost, X) -> costs`` given the batch X (one row per candidate), e.g.
   :func:`serial`.
 
+**Robust tuning** (``over=``, :mod:`workbench.design.robust`): with a specification of rigs (a
+:class:`~workbench.MonteCarlo` or :class:`~workbench.Cases`: the rigs, reference, run length,
+sensors and outputs) each candidate is scored by an ensemble objective of the frame of its runs
+(``objective(frame) -> float``: a quantile, the worst case, the share missing the targets;
+default :func:`~workbench.design.robust.default_objective`), and each generation is one
+ensemble of candidates x rigs on ``engine`` (:func:`workbench.run_ensemble`). The controller is
+``factory(x, presets[0])``, designed on the nominal model for every rig.
+
 The result is the same, bit for bit, for a seed whatever the engine (each candidate's cost is a
 deterministic function of its parameters; the order is restored). It says what the search
 cost: ``evaluations`` (candidates scored), ``simulations`` (candidates simulated),
@@ -244,14 +252,18 @@ class TuneResult:
     def summary(self) -> str:
         """What the search did and cost, in one sentence."""
         case_s = sorted({c["t_end"] for c in self.settings.get("cases", [])})
+        over = self.settings.get("over")
+        if over is not None:
+            case_s = [over["t_end"]]
         length = "/".join(f"{t:.3g}" for t in case_s) or "?"
         eng = self.engine.get("engine", "?")
         workers = self.engine.get("workers")
         on = f"{eng}" + (f", {workers} worker{'s' if workers != 1 else ''}" if workers else "")
         return (f"tune: {self.evaluations} candidates in {self.nit} generations, "
                 f"{self.simulations} simulated and {self.rejected} rejected by the margins; "
-                f"{self.runs} simulations of {length} s in {self.wall_s:.1f} s ({on}); "
-                f"best cost {self.cost:.6g}")
+                f"{self.runs} simulations of {length} s"
+                + (f" ({over['n_runs']} rigs each)" if over is not None else "")
+                + f" in {self.wall_s:.1f} s ({on}); best cost {self.cost:.6g}")
 
     def report(self) -> dict:
         """A JSON-able summary (numbers and settings, no objects; an infinite margin as
@@ -265,6 +277,22 @@ class TuneResult:
                                   pm_deg=_finite_or_none(self.margins.pm),
                                   y0=list(self.margins.y0))
         return out
+
+
+def _callback(count: dict, progress):
+    """differential_evolution's callback: counts the generations, reports the best cost."""
+    def callback(intermediate_result):
+        count["nit"] += 1
+        if progress is not None:
+            progress(count["nit"], float(intermediate_result.fun))
+    return callback
+
+
+def _counted(count: dict, n: int, simulated: int) -> None:
+    """Add a batch of `n` candidates, `simulated` of them simulated, to the search's count."""
+    count["evaluations"] += n
+    count["simulations"] += simulated
+    count["rejected"] += n - simulated
 
 
 def _describe(fn) -> str:
@@ -307,7 +335,8 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
          maxiter: int = 25, popsize: int = 10, t_end: float = 22.0, reference=None,
          margins: bool = True, gm_min_db: float = GM_MIN_DB, pm_min: float = PM_MIN_DEG,
          y0=Y0_DEFAULT, Ts: float = 1e-3, sensors=None, engine="local", workers=None,
-         scheduler=None, tol: float = 1e-4, cases=None, progress=None) -> TuneResult:
+         scheduler=None, tol: float = 1e-4, cases=None, over=None,
+         progress=None) -> TuneResult:
     """Tune a controller's parameters on the nonlinear model (module notes).
 
     Parameters
@@ -318,9 +347,12 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
     bounds : sequence of (float, float)
         The search box of x (one pair per entry).
     objective : callable, optional
-        ``objective(res) -> float`` of one run. Default :func:`pulse_objective`.
+        ``objective(res) -> float`` of one run. Default :func:`pulse_objective`. With
+        `over`: ``objective(frame) -> float`` of a candidate's ensemble frame
+        (:mod:`workbench.design.robust`), default its ``default_objective()``.
     presets : str, ServoParams or sequence of them
         Plants the candidates are simulated on (costs add up). Default the consistent preset.
+        With `over`, the first is the design model of every candidate.
     seed : int
         Seed of the search (same seed, same result).
     maxiter : int
@@ -356,6 +388,10 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
     cases : sequence of (reference, t_end, objective), optional
         Several runs per candidate and preset, their costs added (e.g. the pulse and a sine
         with :func:`sine_objective`); replaces `objective`, `reference` and `t_end`.
+    over : MonteCarlo, Cases or Grid, optional
+        Robust tuning (module notes): the rigs every candidate runs on; replaces `cases`,
+        `reference`, `t_end` and `sensors` (the specification's own are used). Needs a named
+        engine.
     progress : callable, optional
         Called as ``progress(generation, best_cost)`` after each generation.
 
@@ -380,6 +416,10 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
     popsize = integer("popsize", popsize, minimum=1)
     t_end = number("t_end", t_end, "s", positive=True)
     Ts = number("Ts", Ts, "s", positive=True)
+    if over is not None:
+        return _tune_over(factory, bnds, objective, over, plist, pnames, seed, maxiter,
+                          popsize, margins, gm_min_db, pm_min, y0, Ts, engine, workers,
+                          scheduler, tol, cases, progress)
     objective = pulse_objective if objective is None else objective
     if not callable(objective):
         raise TypeError(f"objective must be callable objective(res), got "
@@ -431,16 +471,10 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
                 raise ValueError(f"engine returned {len(costs)} costs for {len(todo)} "
                                  "candidates")
             out[todo] = np.asarray(costs, dtype=float)
-        count["evaluations"] += X.shape[0]
-        count["simulations"] += len(todo)
-        count["rejected"] += X.shape[0] - len(todo)
+        _counted(count, X.shape[0], len(todo))
         return out
 
-    def callback(intermediate_result):
-        count["nit"] += 1
-        if progress is not None:
-            progress(count["nit"], float(intermediate_result.fun))
-
+    callback = _callback(count, progress)
     t0 = time.perf_counter()
     if named:
         pool = Batches(_cost_chunk, cost, engine, workers, scheduler,
@@ -480,3 +514,80 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
                       rejected=count["rejected"], wall_s=wall, nit=int(r.nit), seed=seed,
                       message=str(r.message), margins=la, settings=settings,
                       runs=count["simulations"] * cost.runs, engine=info)
+
+
+def _tune_over(factory, bnds, objective, over, plist, pnames, seed, maxiter, popsize, margins,
+               gm_min_db, pm_min, y0, Ts, engine, workers, scheduler, tol, cases, progress):
+    """:func:`tune` with ``over=``: each generation one ensemble of candidates x rigs."""
+    from scipy.optimize import differential_evolution
+
+    from ..controllers.base import is_compiled
+    from ..ensemble.spec import Specification
+    from . import robust
+
+    if not isinstance(over, Specification):
+        raise TypeError(f"over must be a MonteCarlo, Cases or Grid specification, got "
+                        f"{type(over).__name__}")
+    if cases is not None:
+        raise ValueError("give cases or over, not both (over's runs replace the cases)")
+    objective = robust.default_objective() if objective is None else objective
+    if not callable(objective):
+        raise TypeError(f"objective must be callable objective(frame), got "
+                        f"{type(objective).__name__}")
+    engine = "local" if engine is None else engine
+    if not (isinstance(engine, (str, cf.Executor)) or _is_dask_client(engine)):
+        raise TypeError(f"engine must be an engine name ({', '.join(ENGINES)}), a "
+                        f"concurrent.futures.Executor or a dask.distributed.Client with over=, "
+                        f"got {type(engine).__name__}")
+    engine = check_engine(engine, scheduler)
+    design = plist[0]
+    probe = factory(np.array([0.5 * (lo + hi) for lo, hi in bnds]), design)
+    if not (is_compiled(probe) or callable(getattr(probe, "step", None))):
+        raise TypeError(f"factory must return a controller, got {type(probe).__name__}")
+    linear = margins and callable(getattr(probe, "linear_part", None))
+    check = MarginCheck(design, y0, Ts) if linear else None
+    count = dict(evaluations=0, simulations=0, rejected=0, nit=0, generations=0)
+    info = {}
+
+    def batch(X):
+        X = np.atleast_2d(X.T)
+        out = np.empty(X.shape[0])
+        todo = []
+        for i, x in enumerate(X):
+            viol = check(factory(x, design).linear_part(Ts)).violation(gm_min_db, pm_min) \
+                if check is not None else 0.0
+            if viol > 0.0:
+                out[i] = REJECTED + viol
+            else:
+                todo.append(i)
+        if todo:
+            out[todo] = robust.evaluate(over, factory, X[todo], design, objective,
+                                        engine=engine, workers=workers, scheduler=scheduler,
+                                        info=info)
+            count["generations"] += 1
+        _counted(count, X.shape[0], len(todo))
+        return out
+
+    t0 = time.perf_counter()
+    r = differential_evolution(batch, bnds, maxiter=maxiter, popsize=popsize, rng=seed,
+                               polish=False, tol=tol, updating="deferred", vectorized=True,
+                               callback=_callback(count, progress))
+    wall = time.perf_counter() - t0
+    best = factory(np.asarray(r.x), design)
+    la = check.check(best) if check is not None else None
+    settings = dict(bounds=[[float(lo), float(hi)] for lo, hi in bnds], maxiter=maxiter,
+                    popsize=popsize, presets=pnames[:1],
+                    over=dict(kind=over.kind, n_runs=over.n_runs, t_end=over.t_end,
+                              seed=over.seed, dims=list(over.dims)),
+                    objective=(repr(objective) if isinstance(objective, robust._Objective)
+                               else _describe(objective)),
+                    margins=bool(linear), gm_min_db=gm_min_db, pm_min=pm_min,
+                    y0=[float(v) for v in np.atleast_1d(y0)], Ts=Ts, tol=tol)
+    eng = dict(engine=info.get("engine", engine if isinstance(engine, str) else "executor"),
+               workers=info.get("workers"), chunk_sizes=None,
+               ensembles=count["generations"])
+    return TuneResult(x=np.asarray(r.x, dtype=float), cost=float(r.fun), controller=best,
+                      evaluations=count["evaluations"], simulations=count["simulations"],
+                      rejected=count["rejected"], wall_s=wall, nit=int(r.nit), seed=seed,
+                      message=str(r.message), margins=la, settings=settings,
+                      runs=count["simulations"] * over.n_runs, engine=eng)
