@@ -38,6 +38,17 @@ def test_objectives_by_hand():
         robust.default_objective()(df)
 
 
+def test_sine_and_corner_cases():
+    sc = robust.sine_cases()
+    assert sc.labels == ["sine, friction 1x", "sine, friction 1.3x"]
+    assert sc.run(1).params["Fsfmax"] == pytest.approx(1.3 * wb.ServoParams().Fsfmax)
+    cc = robust.corner_cases()
+    assert cc.n_runs == 15 and cc.labels[:3] == ["nominal", "friction 0.7x", "friction 1.5x"]
+    assert cc.run(cc.labels.index("all")).model.friction == "lugre"
+    with pytest.raises(ValueError, match="options must be among"):
+        robust.corner_cases(options=["lugr"])
+
+
 def test_spread_and_option_cases():
     mc = robust.spread(n=50, seed=3)
     p = wb.ServoParams.consistent()
@@ -101,6 +112,21 @@ def test_robust_tune_cost_is_the_objective_of_the_best_candidate_s_ensemble(seri
     cost = robust.evaluate(over, factory, serial_result.x[None, :],
                            wb.ServoParams.consistent(), obj, engine="serial")
     assert cost == [serial_result.cost]
+
+
+def test_several_specifications_add_their_objectives():
+    """over= a pulse's rigs and a sine's, one objective each: the cost is the sum of the
+    two ensembles' objectives of the best candidate."""
+    pulse, sine = _rigs(n=2), robust.sine_cases(frictions=(1.0,))
+    obj = [robust.quantile("iae_m_s", 1.0), robust.worst("sine_max_abs_error_p2_m")]
+    r = tune(factory, BOUNDS, over=[pulse, sine], objective=obj, seed=2, maxiter=1, popsize=2,
+             engine="serial")
+    parts = [robust.evaluate(o, factory, r.x[None, :], wb.ServoParams.consistent(), f,
+                             engine="serial")[0] for o, f in zip((pulse, sine), obj)]
+    assert r.cost == pytest.approx(sum(parts), rel=1e-12)
+    assert r.settings["over"]["n_runs"] == 3 and "cases" in r.settings["over"]["kind"]
+    with pytest.raises(ValueError, match="one per specification"):
+        tune(factory, BOUNDS, over=[pulse, sine], objective=obj[:1], maxiter=1, popsize=1)
 
 
 @pytest.mark.slow

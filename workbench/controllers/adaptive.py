@@ -10,24 +10,25 @@ Stick supervisor
 Whether the slider is stuck is read from the measured position alone (a model-aided velocity
 estimate would need the friction law, an extended-state observer sees a velocity whenever the
 pressure force changes): a constant-velocity Kalman filter gives y_c [m] and v_c [m/s]; the
-slider is taken as stuck once ``|v_c| < v_stick``, and as moving again (a *breakaway*) as soon
-as the position leaves the point where it stuck by more than ``d_move`` [m] (1 um by default:
-with an ideal sensor a breakaway is seen within a fraction of a millisecond; with a noisy
-sensor ``d_move`` must be a few noise widths, :meth:`AdaptiveFriction.for_sensor`). While
+slider is taken as stuck once ``|v_c| < v_stick``, and as moving again (a *breakaway*) once the
+position has left the point where it stuck by more than ``d_move`` [m] (1 um by default: with
+an ideal sensor a breakaway is seen within a fraction of a millisecond) **and** moves by more
+than ``v_move Ts`` in the sample (3 mm/s: a slow creep, such as the pre-sliding of the LuGre
+bristles under a changing force, does not count; with the rig-like sensors the same settings
+hold the band, the robust study measures it). While
 stuck, an extended-state observer is told so (its velocity set to 0 and its disturbance to
-``-Fp / m0``, the friction that holds the slider).
+``-Fp / m0``, the friction that holds the slider), and the controllers freeze their
+integrators (the static level below does the work of an integrator there, without winding).
 
 Adaptive friction levels
 ------------------------
 Three levels [N], each learned from what the slider does, with a projection on a box:
 
 * the **static level** ``F_s`` (breakaway): while stuck, the friction holds the measured
-  pressure force, so ``F_s >= |Fp|``: ``F_s <- max(F_s, |Fp|)``; at a breakaway the last
-  force of the last stuck sample is the breakaway force F_b: ``F_s <- F_s + blend (F_b -
-  F_s)``, applied once the slider has moved ``d_confirm`` from where it stuck (a creep that
-  sticks again before, such as the pre-sliding of the LuGre law's bristles or sensor noise,
-  teaches nothing).
-  Projected on ``[fs_lo, fs_hi]``;
+  pressure force, so ``F_s >= |Fp|``: ``F_s <- max(F_s, |Fp|)``; at a breakaway the force of
+  the last stuck sample is the breakaway force F_b: ``F_s <- F_s + blend (F_b - F_s)``,
+  applied once the slider has moved ``d_confirm`` from where it stuck (a creep that sticks
+  again before teaches nothing). Projected on ``[fs_lo, fs_hi]``;
 * the **in-band kinetic level** ``F_k`` (the friction while the slider moves slowly: Eq. 22's
   ``Fsfmax``, the ``F_stop`` law's ``F_stop``, Stribeck's curve near rest): learned from the
   outcome of each *lurch* (a breakaway from rest that ends stuck again, at the error e1 after
@@ -39,15 +40,24 @@ Three levels [N], each learned from what the slider does, with a projection on a
   (``F_c <- F_c + g_slip (.. - F_c)``), projected on ``[0, F_s]``; kept at its initial value
   without an ESO.
 
-Why the bounds make this safe (the Lyapunov argument of a projection law): each update moves
-the estimate towards a measured value of the level it estimates (a lower bound, a breakaway
-force, a lurch outcome, a force balance) by a step in [0, 1] of the distance, and the
-projection onto a box that contains the true level never increases the distance to it
-(projection onto a convex set is non-expansive): with ``V = (F_hat - F)^2`` each step gives
-``V+ <= V`` for a measurement that is the level itself, and the estimates stay in their box
-whatever the measurements (bounded by construction). The static level cannot fall below what
-the slider was seen to hold, so a stall short of the target cannot persist: the demand rises
-to the largest force held, the slider breaks away.
+Why the estimates converge and stay bounded (the Lyapunov argument of a projection law).
+Each update of a level theta with the true value theta* is ``theta+ = Proj(theta + g (m -
+theta))`` with a step ``g`` in [0, 1] and a measurement m of theta* (the breakaway force, the
+force balance of the ESO), Proj the projection on a box that contains theta*. Projection on a
+convex set is non-expansive, so with ``V = (theta - theta*)^2``::
+
+    V+ <= (theta + g (m - theta) - theta*)^2 = ((1 - g)(theta - theta*) + g (m - theta*))^2
+
+which is ``(1 - g)^2 V <= V`` for an exact measurement (m = theta*): V never grows and falls
+geometrically while the slider gives measurements; a biased or noisy m moves the estimate
+into the range of the measurements, never out of the box. The lower-bound rule
+``max(F_s, |Fp|)`` with ``|Fp| < F_s*`` while stuck only moves ``F_s`` towards ``F_s*`` from
+below, so V does not grow either; and since the static level cannot fall below what the slider
+was seen to hold, a stall short of the target cannot persist (the demand keeps rising to the
+largest force held, and the slider breaks away). The lurch rule is a sign update: the outcome
+tells on which side of the right in-band level the estimate is, and the step shrinks with the
+relative outcome ``q``. Every level stays in its box whatever the measurements (bounded by
+construction; the tests feed random garbage to check it).
 
 The feed-forward then uses the level of the regime the slider is in::
 
@@ -68,9 +78,9 @@ Entered when the slider is stuck (the supervisor's flag, or ``|v_hat| < v_in`` w
 ``|e_f| < e_in`` and the reference at rest; it holds the pressure force at entry (the slider is
 stuck under it, whatever the friction is) with the force-loop gain scaled by ``gain`` (a weak
 loop that only keeps the pressures from drifting); it is released as soon as ``|e_f| > e_out``
-with ``e_out`` strictly inside the band it serves, or when the reference moves. Integrators
-are frozen while the slider is stuck inside the band (the friction holds the slider; an
-integrator that winds there is what starts the hunting).
+with ``e_out`` strictly inside the band it serves, or when the reference moves. (The classic
+:class:`~workbench.controllers.compensators.InPositionHold` releases at 60 um by default, so
+a slider stuck between 50 and 60 um stays frozen outside a 50 um band.)
 
 Examples
 --------
@@ -97,7 +107,8 @@ from ..params import ServoParams
 from .compensators import clip
 
 __all__ = ["AdaptiveFriction", "BandHold", "supervise", "adaptive_ff", "band_hold_update",
-           "record_levels", "stribeck_slope", "learning_pieces", "ADAPT_PARAMS", "ADAPT_STATES", "ADAPT_INTERNALS", "ADAPT_UNITS",
+           "record_levels", "stribeck_slope", "learning_pieces", "ADAPT_PARAMS", "ADAPT_STATES",
+           "ADAPT_INTERNALS", "ADAPT_UNITS",
            "HOLD_KIND_BAND"]
 
 #: The supervisor's parameter block (a slice of a controller's cp).
@@ -316,16 +327,6 @@ class AdaptiveFriction:
         p = ServoParams.coerce(params)
         return cls(**{**dict(fs0=p.Fsfmax, fk0=p.Fsfmax, fc0=p.Fdf, beta=p.beta, Dv=p.Dv),
                       **kw})
-
-    @classmethod
-    def for_sensor(cls, sensor, params: ServoParams | None = None, k: float = 3.0, **kw):
-        """For a noisy position sensor (:class:`~workbench.SensorModel`): the breakaway seen
-        at ``k`` noise widths (``d_move = k sensor.sigma``), the position filter designed for
-        its noise, the stuck threshold ``v_stick`` a few of the filter's speed-noise widths."""
-        sig = float(sensor.sigma)
-        return cls.from_params(params, **{**dict(d_move=k * sig, sigma_z=sig,
-                                                 v_stick=max(2e-3, 0.5 * k * sig / 1e-3)),
-                                          **kw})
 
     def pack(self, Ts: float) -> np.ndarray:
         """The block of :data:`ADAPT_PARAMS` for the sample time Ts [s] (Ts > 0: on)."""

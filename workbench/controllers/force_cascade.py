@@ -173,15 +173,15 @@ class ForceCascade(FrontEndController):
     @classmethod
     def adaptive(cls, params=None, *, omega_o: float | None = None, **kw) -> "ForceCascade":
         """The cascade that learns its friction (:mod:`workbench.controllers.adaptive`): an
-        extended-state observer (omega_o 300 rad/s) instead of the friction-model-aided one,
-        adaptive friction levels with the stick supervisor and the breakaway boost, the band
-        hold and the flow inverse at rest; Kp 2e4 N/m, Kd 200 N s/m (with the law's own viscous
-        slope more than the steepest fall of a Stribeck curve,
-        :func:`~workbench.controllers.adaptive.stribeck_slope`: a damping the velocity-weakening
-        cannot overcome), Kf 0.5 V/N, and while tracking Kd 73 N s/m and Kf 1 V/N. The values
-        the robust tuning found replace these where :data:`workbench.design.presets.TUNED` has
-        ``"cascade_adaptive"``; `params` is the design model (its friction values are the
-        adaptation's prior only)."""
+        extended-state observer instead of the friction-model-aided one, adaptive friction
+        levels with the stick supervisor and the breakaway boost, the band hold and the flow
+        inverse at rest. Its gains (Kp, Kd, Kf, omega_o and the tracking Kd, Kf) are the robust
+        tuning's (:data:`workbench.design.presets.TUNED` ``["cascade_adaptive"]``, made by
+        ``python -m workbench.design.presets cascade_adaptive``: the corners of the spread,
+        the model options and the sine, under GM >= 6 dB and PM >= 45 deg); without that
+        entry, the hand values Kp 2e4 N/m, Kd 200 N s/m, Kf 0.5 V/N, omega_o 300 rad/s, Kd 73
+        N s/m and Kf 1 V/N while tracking. `params` is the design model: its friction values
+        are the adaptation's prior only. Keywords replace any of them."""
         from .adaptive import learning_pieces
         return cls(**learning_pieces(params, "cascade_adaptive", dict(
             kp=2e4, kd=200.0, kf=0.5, kd_track=73.0, kf_track=1.0, flow_inverse=True),

@@ -50,7 +50,7 @@ from .._checks import number, show
 from ..ensemble.spec import Run, Specification, callable_name
 from ..params import ServoParams
 
-__all__ = ["SPREAD", "spread", "option_cases", "OPTIONS", "share_failing", "quantile", "worst",
+__all__ = ["SPREAD", "spread", "option_cases", "corner_cases", "sine_cases", "OPTIONS", "share_failing", "quantile", "worst",
            "combined", "default_objective", "CandidateRuns", "evaluate", "OUTPUT_BANDS"]
 
 _P0 = ServoParams.consistent()
@@ -149,6 +149,67 @@ def option_cases(controller=None, labels=None, *, base=None, t_end: float = 40.0
     return Cases(_no_controller if controller is None else controller, cases, labels=names,
                  base=p, t_end=t_end, reference=reference,
                  outputs=common.pop("outputs", _outputs()), **common)
+
+
+def corner_cases(controller=None, *, base=None, t_end: float = 40.0, options=None, **common):
+    """The corners of the spread and the model options as one :class:`~workbench.Cases`: the
+    robust tuning's rigs (cheaper than a Monte-Carlo and harder: each corner at its end).
+
+    The nominal rig; friction 0.7x and 1.5x (the static level, the Coulomb level and the
+    viscous slope together); mass 0.3 and 1.5 kg; supply -20 % and +10 % of its gauge
+    pressure; C -15 % and +15 %; then each model option of `options` (default spool,
+    lines, stribeck, zeroband_stop, lugre and all on). The 40 s pulse by default (its four
+    edges: a hunting that starts at a later edge is seen).
+    """
+    from ..ensemble import Cases
+    from ..model.friction_lugre import lugre_nsub
+    from ..model.plant import DEFAULT_NSUB
+    p = ServoParams.coerce(base)
+    opts = ("spool", "lines", "stribeck", "zeroband_stop", "lugre", "all") if options is None \
+        else tuple(options)
+    gauge = p.Ps - p.Pe
+    cases = [{}]
+    labels = ["nominal"]
+    for k in (0.7, 1.5):
+        cases.append(dict(Fsfmax=k * p.Fsfmax, Fdf=k * p.Fdf, beta=k * p.beta))
+        labels.append(f"friction {k:g}x")
+    for m in (0.3, 1.5):
+        cases.append(dict(mass=m))
+        labels.append(f"mass {m:g} kg")
+    for f in (0.8, 1.1):
+        cases.append(dict(Ps=p.Pe + f * gauge))
+        labels.append(f"supply {100 * (f - 1):+.0f} %")
+    for f in (0.85, 1.15):
+        cases.append(dict(C=f * p.C))
+        labels.append(f"C {100 * (f - 1):+.0f} %")
+    for lab in opts:
+        if lab not in OPTIONS:
+            raise ValueError(f"options must be among {', '.join(OPTIONS)}, got {show(lab)}")
+        case = {"model": OPTIONS[lab]}
+        if OPTIONS[lab].get("friction") == "lugre":
+            case["nsub"] = max(DEFAULT_NSUB, lugre_nsub(p, LUGRE_V_MAX))
+        cases.append(case)
+        labels.append(lab)
+    return Cases(_no_controller if controller is None else controller, cases, labels=labels,
+                 base=p, t_end=t_end, outputs=common.pop("outputs", _outputs()), **common)
+
+
+def sine_cases(controller=None, *, base=None, frictions=(1.0, 1.3),
+               t_end: float = 8 * math.pi + 0.1, **common):
+    """The Table 6 sine up to the end of its second period on the nominal rig and with the
+    friction scaled by each of `frictions` (default 1 and 1.3, the issue's), each run keeping
+    the sine target (:func:`workbench.design.targets.sine_columns`); its objective is
+    ``share_failing("sine_ok")``."""
+    from .. import reference
+    from ..ensemble import Cases, Outputs
+    from .targets import sine_columns
+    p = ServoParams.coerce(base)
+    cases = [{} if k == 1.0 else dict(Fsfmax=k * p.Fsfmax, Fdf=k * p.Fdf, beta=k * p.beta)
+             for k in frictions]
+    return Cases(_no_controller if controller is None else controller, cases,
+                 labels=[f"sine, friction {k:g}x" for k in frictions], base=p,
+                 reference=reference.sine(), t_end=t_end,
+                 outputs=common.pop("outputs", Outputs(extra=sine_columns)), **common)
 
 
 # ------------------------------------------------------------------------------ objectives

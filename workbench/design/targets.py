@@ -94,7 +94,7 @@ from ..params import ServoParams
 
 __all__ = ["ValveLimit", "valve_limit", "admissible_floor", "static_level", "rest_state",
            "travel", "RELATIVE_TARGETS", "edge_targets", "relative_targets", "sine_target",
-           "ensemble_columns", "ENSEMBLE_COLUMNS"]
+           "ensemble_columns", "ENSEMBLE_COLUMNS", "sine_columns"]
 
 #: The relative design targets: rise <= rise_factor x the valve limit's rise; within `band`
 #: [m] and staying from max(within [s], the limit's arrival + after_arrival [s]) after each
@@ -574,3 +574,10 @@ def ensemble_columns(res) -> dict:
                 rel_rise_ok=float(s["rise_ok"]), rel_band_ok=float(s["band_ok"]),
                 rel_overshoot_ok=float(s["overshoot_ok"]),
                 rel_endstop_ok=float(s["endstop_ok"]), rel_ok=float(s["ok"]))
+
+
+def sine_columns(res) -> dict:
+    """The sine target of one ensemble run as numbers, for ``Outputs(extra=sine_columns)``:
+    ``sine_max_abs_error_p2_m`` [m] and ``sine_ok`` (1.0 / 0.0) (:func:`sine_target`)."""
+    s = sine_target(res)
+    return dict(sine_max_abs_error_p2_m=s["max_abs_error_p2"], sine_ok=float(s["sine_ok"]))

@@ -388,9 +388,11 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
     cases : sequence of (reference, t_end, objective), optional
         Several runs per candidate and preset, their costs added (e.g. the pulse and a sine
         with :func:`sine_objective`); replaces `objective`, `reference` and `t_end`.
-    over : MonteCarlo, Cases or Grid, optional
+    over : MonteCarlo, Cases or Grid, or a sequence of them, optional
         Robust tuning (module notes): the rigs every candidate runs on; replaces `cases`,
-        `reference`, `t_end` and `sensors` (the specification's own are used). Needs a named
+        `reference`, `t_end` and `sensors` (the specification's own are used). Several
+        specifications (e.g. the pulse's rigs and the sine's) take one objective each
+        (`objective` a sequence of the same length) and their costs add up. Needs a named
         engine.
     progress : callable, optional
         Called as ``progress(generation, best_cost)`` after each generation.
@@ -525,15 +527,27 @@ def _tune_over(factory, bnds, objective, over, plist, pnames, seed, maxiter, pop
     from ..ensemble.spec import Specification
     from . import robust
 
-    if not isinstance(over, Specification):
-        raise TypeError(f"over must be a MonteCarlo, Cases or Grid specification, got "
-                        f"{type(over).__name__}")
+    overs = [over] if isinstance(over, Specification) else list(over) \
+        if isinstance(over, (list, tuple)) else [over]
+    for o in overs:
+        if not isinstance(o, Specification):
+            raise TypeError(f"over must be a MonteCarlo, Cases or Grid specification (or a "
+                            f"sequence of them), got {type(o).__name__}")
     if cases is not None:
         raise ValueError("give cases or over, not both (over's runs replace the cases)")
-    objective = robust.default_objective() if objective is None else objective
-    if not callable(objective):
-        raise TypeError(f"objective must be callable objective(frame), got "
-                        f"{type(objective).__name__}")
+    if objective is None:
+        objectives = [robust.default_objective()] * len(overs)
+    elif isinstance(objective, (list, tuple)):
+        objectives = list(objective)
+    else:
+        objectives = [objective]
+    if len(objectives) != len(overs):
+        raise ValueError(f"objective must be one per specification of over: {len(overs)}, "
+                         f"got {len(objectives)}")
+    for obj in objectives:
+        if not callable(obj):
+            raise TypeError(f"objective must be callable objective(frame), got "
+                            f"{type(obj).__name__}")
     engine = "local" if engine is None else engine
     if not (isinstance(engine, (str, cf.Executor)) or _is_dask_client(engine)):
         raise TypeError(f"engine must be an engine name ({', '.join(ENGINES)}), a "
@@ -561,9 +575,10 @@ def _tune_over(factory, bnds, objective, over, plist, pnames, seed, maxiter, pop
             else:
                 todo.append(i)
         if todo:
-            out[todo] = robust.evaluate(over, factory, X[todo], design, objective,
-                                        engine=engine, workers=workers, scheduler=scheduler,
-                                        info=info)
+            out[todo] = np.sum([robust.evaluate(o, factory, X[todo], design, obj,
+                                                engine=engine, workers=workers,
+                                                scheduler=scheduler, info=info)
+                                for o, obj in zip(overs, objectives)], axis=0)
             count["generations"] += 1
         _counted(count, X.shape[0], len(todo))
         return out
@@ -577,10 +592,13 @@ def _tune_over(factory, bnds, objective, over, plist, pnames, seed, maxiter, pop
     la = check.check(best) if check is not None else None
     settings = dict(bounds=[[float(lo), float(hi)] for lo, hi in bnds], maxiter=maxiter,
                     popsize=popsize, presets=pnames[:1],
-                    over=dict(kind=over.kind, n_runs=over.n_runs, t_end=over.t_end,
-                              seed=over.seed, dims=list(over.dims)),
-                    objective=(repr(objective) if isinstance(objective, robust._Objective)
-                               else _describe(objective)),
+                    over=dict(kind="+".join(o.kind for o in overs),
+                              n_runs=sum(o.n_runs for o in overs),
+                              t_end=max(o.t_end for o in overs), seed=overs[0].seed,
+                              parts=[dict(kind=o.kind, n_runs=o.n_runs, t_end=o.t_end,
+                                          seed=o.seed, dims=list(o.dims)) for o in overs]),
+                    objective=" + ".join(repr(obj) if isinstance(obj, robust._Objective)
+                                         else _describe(obj) for obj in objectives),
                     margins=bool(linear), gm_min_db=gm_min_db, pm_min=pm_min,
                     y0=[float(v) for v in np.atleast_1d(y0)], Ts=Ts, tol=tol)
     eng = dict(engine=info.get("engine", engine if isinstance(engine, str) else "executor"),
@@ -590,4 +608,4 @@ def _tune_over(factory, bnds, objective, over, plist, pnames, seed, maxiter, pop
                       evaluations=count["evaluations"], simulations=count["simulations"],
                       rejected=count["rejected"], wall_s=wall, nit=int(r.nit), seed=seed,
                       message=str(r.message), margins=la, settings=settings,
-                      runs=count["simulations"] * over.n_runs, engine=eng)
+                      runs=count["simulations"] * sum(o.n_runs for o in overs), engine=eng)
