@@ -643,7 +643,10 @@ def test_a_signal_that_lands_in_a_finalizer_still_stops_the_run(signum, exc):
     with pytest.raises(expected):
         with cli._Signals():
             _SignalsInAFinalizer(signum)        # deleted at once: the finalizer runs now
-            for _ in range(20_000_000):          # ~1 s of bytecodes: long enough to stop in
+            # bytecodes until the signal is delivered again (a thread sends it ~1 ms later;
+            # on a loaded machine that thread may wait long for a core): 60 s is "never"
+            deadline = time.monotonic() + 60.0
+            while time.monotonic() < deadline:
                 pass
     assert sys.unraisablehook is hook           # the previous hook is back
 

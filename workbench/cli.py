@@ -684,6 +684,12 @@ class _Signals:
         self.old_hook = None
 
     def _handler(self, signum, frame):
+        f = frame
+        while f is not None:    # inside the hook an exception would be dropped: later
+            if f.f_code is _Signals._unraisable.__code__:
+                self._send_later(signum)
+                return
+            f = f.f_back
         if self.fired:
             return
         self.fired = True
@@ -691,16 +697,21 @@ class _Signals:
             raise KeyboardInterrupt
         raise _Terminated(signum)
 
+    @staticmethod
+    def _send_later(signum):
+        timer = threading.Timer(1e-3, os.kill, (os.getpid(), signum))
+        timer.daemon = True
+        timer.start()
+
     def _unraisable(self, unraisable):
         exc = unraisable.exc_value
         if self.fired and isinstance(exc, (KeyboardInterrupt, _Terminated)):
-            # swallowed in a finalizer: deliver it again, from another thread a moment later
-            # (sent from here, its handler would run inside this hook and be dropped again)
+            # swallowed in a finalizer: deliver it again, from another thread a moment later.
+            # Its handler may still run inside this hook (on a loaded machine the thread's
+            # start can outlast the delay); it then sends it once more instead of raising.
             self.fired = False
-            signum = signal.SIGINT if isinstance(exc, KeyboardInterrupt) else exc.args[0]
-            timer = threading.Timer(1e-3, os.kill, (os.getpid(), signum))
-            timer.daemon = True
-            timer.start()
+            self._send_later(signal.SIGINT if isinstance(exc, KeyboardInterrupt)
+                             else exc.args[0])
             return
         self.old_hook(unraisable)
 
