@@ -135,7 +135,18 @@ TARGETS = dict(band=DESIGN_TARGETS["fine_ideal"], within=DESIGN_TARGETS["within"
 TARGET_NAMES = (f"within {TARGETS['band'] * 1e3:g} mm from {TARGETS['within']:g} s",
                 f"rise <= {TARGETS['rise']:g} s", f"overshoot <= {TARGETS['overshoot'] * 1e3:g} mm",
                 "no end stop", "all targets")
-OUTPUTS = Outputs(bands=(1e-3, TARGETS["band"]))
+#: The relative targets (issue 22 item 1, :data:`workbench.design.targets.RELATIVE_TARGETS`):
+#: each draw is judged against its own rig's valve limit (:func:`workbench.design.valve_limit`).
+REL = wb.design.RELATIVE_TARGETS
+#: Their names, in the order of :func:`meets_relative` (overshoot and end stops are the same in
+#: both sets).
+REL_NAMES = (f"within {REL['band'] * 1e3:g} mm from max({REL['within']:g} s, valve arrival + "
+             f"{REL['after_arrival']:g} s)", f"rise <= {REL['rise_factor']:g} x valve limit",
+             "all relative targets")
+#: Every target the study reports: the absolute set, then the relative one.
+ALL_NAMES = TARGET_NAMES + REL_NAMES
+#: per_edge: the relative targets are read edge by edge against each edge's valve limit.
+OUTPUTS = Outputs(bands=(1e-3, TARGETS["band"]), per_edge=True)
 #: The gain map: Kp [V/m] and Ki [V/m per sample], log-spaced.
 # grid values to 6 significant digits: numpy's power differs in its last bit between CPUs
 # (its AVX-512 code), and a grid value is a choice, not a result
@@ -177,6 +188,37 @@ def valve_limit_specs(n, t_end=VALVE_T_END):
                                reference=wb.reference.constant(-y0),
                                outputs=Outputs(extra=valve_rise))
     return out
+
+
+def reference_edges(spec):
+    """The edges of the specification's reference: a list of (y_from, y_to) [m], one per edge
+    after the start (the order of the per-edge columns ``..._e1_...``)."""
+    ref = spec.make_reference(spec.run(0))
+    r = np.asarray(ref(np.arange(int(round(spec.t_end / spec.Ts)) + 1) * spec.Ts), dtype=float)
+    return [(float(r[k - 1]), float(r[k])) for k in wb.metrics.find_edges(r)]
+
+
+def rig_valve_limits(spec, edges=None):
+    """Each draw's valve limit (:func:`workbench.design.valve_limit`: the fastest full-open
+    travel from the most favourable admissible rest, a bound no controller beats) of every
+    distinct edge of the reference: a frame with ``run`` and, per direction (``up``,
+    ``down``), ``limit_rise_<dir>_s`` and ``limit_arrival_<dir>_s`` [s], and
+    ``limit_rise_s``, the slower direction's rise."""
+    import pandas as pd
+    edges = reference_edges(spec) if edges is None else edges
+    pairs = list(dict.fromkeys(edges))
+    rows = []
+    for run in spec.runs():
+        p, model = spec.make_params(run), spec.make_model(run)
+        row = dict(run=run.index)
+        for a, b in pairs:
+            lim = wb.design.valve_limit(p, model, a, b, Ts=spec.Ts)
+            d = "up" if b > a else "down"
+            row[f"limit_rise_{d}_s"], row[f"limit_arrival_{d}_s"] = lim.rise_time, \
+                lim.arrival_time
+        row["limit_rise_s"] = max(v for k, v in row.items() if k.startswith("limit_rise_"))
+        rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def _draws_text(cfg, long=False):
@@ -250,6 +292,47 @@ def meets_targets(df):
     return band & ok, rise & ok, over & ok, stop & ok, band & rise & over & stop & ok
 
 
+def relative_columns(df, limits, edges):
+    """The relative targets (:data:`REL_NAMES`) of each run of an ensemble frame `df` (with
+    the per-edge columns), against its draw's valve limits `limits`
+    (:func:`rig_valve_limits`) for the reference's `edges` (:func:`reference_edges`): a frame
+    with ``run``, ``rel_rise_ratio_max`` (worst rise over its edge's limit [-]),
+    ``rel_within_max_s`` (the longest delay from which the band must hold [s]) and the flags
+    ``rel_rise_ok``, ``rel_band_ok``, ``rel_ok`` (bool), which are
+    :func:`workbench.design.relative_targets` of the run. Overshoot and end stops are the
+    absolute set's (the same in both; the end stop over the whole run)."""
+    import pandas as pd
+    lab = band_label(REL["band"])
+    lim = limits.set_index("run").reindex(df["run"].to_numpy())
+    n = len(df)
+    ratio_max, within_max = np.full(n, -math.inf), np.full(n, -math.inf)
+    rise_ok, band_ok = np.ones(n, bool), np.ones(n, bool)
+    for k, (a, b) in enumerate(edges, start=1):
+        d = "up" if b > a else "down"
+        lr = lim[f"limit_rise_{d}_s"].to_numpy(dtype=float)
+        la = lim[f"limit_arrival_{d}_s"].to_numpy(dtype=float)
+        ratio = np.where(np.isfinite(lr), df[f"rise_time_e{k}_s"].to_numpy(dtype=float) / lr,
+                         math.nan)
+        within = np.maximum(REL["within"], la + REL["after_arrival"])
+        rise_ok &= ratio <= REL["rise_factor"]                      # NaN: not met
+        band_ok &= df[f"settling_{lab}_e{k}_s"].to_numpy(dtype=float) <= within
+        ratio_max = np.where(np.isnan(ratio), math.inf, np.maximum(ratio_max, ratio))
+        within_max = np.maximum(within_max, within)
+    ok = (df["status"] == "ok").to_numpy()
+    over = (df["overshoot_max_m"] <= REL["overshoot"]).to_numpy()
+    stop = (df["endstop_time_s"] == 0.0).to_numpy()
+    return pd.DataFrame(dict(run=df["run"].to_numpy(), rel_rise_ratio_max=ratio_max,
+                             rel_within_max_s=within_max, rel_rise_ok=rise_ok & ok,
+                             rel_band_ok=band_ok & ok,
+                             rel_ok=rise_ok & band_ok & over & stop & ok))
+
+
+def meets_relative(rel):
+    """Per run, one boolean Series per relative target of :data:`REL_NAMES` (from
+    :func:`relative_columns`)."""
+    return rel["rel_band_ok"], rel["rel_rise_ok"], rel["rel_ok"]
+
+
 def bootstrap(flags, n_boot=N_BOOT, seed=BOOT_SEED):
     """(share, lo, hi): the share of True in `flags` and its 95 % percentile bootstrap
     interval over `n_boot` resamples of the draws (seeded)."""
@@ -292,6 +375,12 @@ def _run_all(cfg):
     valve.loc[(lim["up"]["status"] != "ok") | (lim["down"]["status"] != "ok"),
               "valve_rise_s"] = math.nan
     times["valve_limit"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    spec = mc_spec(CONTROLLERS[PAPER[0]][1], cfg["n"], cfg["t_end"])
+    edges = reference_edges(spec)
+    limits = rig_valve_limits(spec, edges)
+    rel = {k: relative_columns(df, limits, edges) for k, df in mc.items()}
+    times["rig_valve_limits"] = time.perf_counter() - t0
     labels, cases = oat_cases()
     oat = {}
     t0 = time.perf_counter()
@@ -299,7 +388,7 @@ def _run_all(cfg):
         oat[key] = wb.run_ensemble(Cases(factory, cases, labels=labels, t_end=cfg["t_end"],
                                          outputs=OUTPUTS)).frame
     times["oat"] = time.perf_counter() - t0
-    return mc, gmap, oat, valve, times
+    return mc, gmap, oat, valve, limits, edges, rel, times
 
 
 def stability_boundary(ki_values):
@@ -334,87 +423,151 @@ def _ecdf(ax, x, color, label):
         ax.plot([], [], color=color, label=label)
 
 
-def _fig_mc(fs, mc, stats, vstat, cfg):
+def _never_note(ax, mc, column, what, top=False):
+    """Name, in the panel, the controllers whose curve is short of 1 or absent because some
+    draws never get there (a controller with no curve is not missing data)."""
+    notes = []
+    for key, df in mc.items():
+        never = float(np.mean(~np.isfinite(df[column].to_numpy(dtype=float))))
+        if never > 0:
+            notes.append(f"{CONTROLLERS[key][0]}: {100 * never:.1f} %"
+                         + (" (no curve)" if never == 1 else ""))
+    if notes:
+        ax.text(0.98, 0.96 if top else 0.04, f"draws never {what}:\n" + "\n".join(notes),
+                transform=ax.transAxes, ha="right", va="top" if top else "bottom",
+                fontsize="small",
+                bbox=dict(boxstyle="round", fc="white", ec="0.6"))
+
+
+#: The groups of the targets panel: (target name, tick label), the absolute and the relative
+#: version side by side.
+_BAR_GROUPS = ((TARGET_NAMES[0], "within 0.05 mm\nfrom 1 s"),
+               (REL_NAMES[0], "within 0.05 mm from\narrival + 0.5 s\n(relative)"),
+               (TARGET_NAMES[1], "rise\n<= 0.4 s"),
+               (REL_NAMES[1], "rise <= 1.1 x\nvalve limit\n(relative)"),
+               (TARGET_NAMES[2], "overshoot\n<= 1 mm\n(both)"),
+               (TARGET_NAMES[3], "no end\nstop\n(both)"),
+               (TARGET_NAMES[4], "all absolute\ntargets"),
+               (REL_NAMES[2], "all relative\ntargets"))
+
+
+def _fig_mc(fs, mc, stats, lstat, cfg):
     lab = band_label(TARGETS["band"])
-    fig, axs = plt.subplots(2, 2, figsize=SIZES["grid"])
+    fig = plt.figure(figsize=SIZES["grid"])
+    gs = fig.add_gridspec(2, 3)
+    axs = [fig.add_subplot(gs[0, i]) for i in range(3)]
     for key, df in mc.items():
         label = f"{CONTROLLERS[key][0]} ({len(df)} draws)"
-        _ecdf(axs[0, 0], df["iae_m_s"] * 1e3, COLORS[key], label)
-        _ecdf(axs[0, 1], df["t_band_1mm_max_s"], COLORS[key], label)
-        _ecdf(axs[1, 0], df[f"settling_{lab}_max_s"], COLORS[key], label)
-    axs[0, 0].set(xscale="log", xlabel=f"IAE over the {cfg['t_end']:g} s pulse [mm s]",
-                  ylabel="share of draws [-]", title="IAE (log scale)", ylim=(0, 1.02))
-    axs[0, 1].set(xscale="log", xlabel="worst edge's time to within 1 mm [s]",
-                  ylabel="share of draws [-]",
-                  title="time to within 1 mm, log scale (below 1: draws that never get there)",
-                  ylim=(0, 1.02))
-    for ax in axs[0]:
+        _ecdf(axs[0], df["iae_m_s"] * 1e3, COLORS[key], label)
+        _ecdf(axs[1], df["t_band_1mm_max_s"], COLORS[key], label)
+        _ecdf(axs[2], df[f"settling_{lab}_max_s"], COLORS[key], label)
+    axs[0].set(xscale="log", xlabel=f"IAE over the {cfg['t_end']:g} s pulse [mm s]",
+               ylabel="share of draws [-]", title="IAE (log scale)", ylim=(0, 1.02))
+    axs[1].set(xscale="log", xlabel="worst edge's time to within 1 mm [s]",
+               ylabel="share of draws [-]", title="time to within 1 mm (log scale)",
+               ylim=(0, 1.02))
+    for ax in axs[:2]:
         ax.xaxis.set_major_locator(mticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
         ax.xaxis.set_major_formatter(mticker.FuncFormatter(lambda v, _: f"{v:g}"))
         ax.xaxis.set_minor_formatter(mticker.NullFormatter())
-    axs[1, 0].axvline(TARGETS["within"], color="k", lw=0.8, ls="--")
-    axs[1, 0].set(xlabel=f"worst edge's time from which it stays within "
-                         f"{TARGETS['band'] * 1e3:g} mm [s]", ylabel="share of draws [-]",
-                  title=f"staying within {TARGETS['band'] * 1e3:g} mm (target: from "
-                        f"{TARGETS['within']:g} s, dashed)", ylim=(0, 1.02))
-    ax = axs[1, 1]
-    x = np.arange(len(TARGET_NAMES))
+    _never_note(axs[1], mc, "t_band_1mm_max_s", "within 1 mm", top=True)
+    _never_note(axs[2], mc, f"settling_{lab}_max_s", f"staying within {TARGETS['band'] * 1e3:g} mm")
+    axs[2].axvline(TARGETS["within"], color="k", lw=0.8, ls="--")
+    axs[2].set(xlabel=f"worst edge's time to stay within {TARGETS['band'] * 1e3:g} mm [s]",
+               ylabel="share of draws [-]",
+               title=f"staying within {TARGETS['band'] * 1e3:g} mm (dashed: {TARGETS['within']:g} "
+                     "s)", ylim=(0, 1.02))
+    ax = fig.add_subplot(gs[1, :])
+    x = np.arange(len(_BAR_GROUPS))
     w = 0.8 / max(1, len(mc))
     for j, key in enumerate(mc):
         st = stats[key]["targets"]
-        val = np.array([100 * st[n]["share"] for n in TARGET_NAMES])
-        err = np.array([[100 * (st[n]["share"] - st[n]["lo"]) for n in TARGET_NAMES],
-                        [100 * (st[n]["hi"] - st[n]["share"]) for n in TARGET_NAMES]])
-        ax.bar(x + (j - (len(mc) - 1) / 2) * w, val, w, color=COLORS[key],
-               yerr=err, error_kw=dict(lw=0.8, capsize=1.5, ecolor="k"))
-    j = TARGET_NAMES.index(f"rise <= {TARGETS['rise']:g} s")
-    ax.hlines(100 * vstat["share"], j - 0.45, j + 0.45, color="k", lw=2,
-              label=f"full-open valve: draws that allow a {TARGETS['rise']:g} s rise")
-    ax.legend(fontsize="small", loc="upper left")
-    ax.set_xticks(x, [n.replace(" from", "\nfrom").replace(" <=", "\n<=").replace("no end ",
-                      "no end\n").replace("all ", "all\n") for n in TARGET_NAMES],
-                  fontsize="small")
-    ax.set(ylabel="draws meeting it [%]", ylim=(0, 119),
-           title="design targets (bars: 95 % bootstrap intervals)")
-    plotting.legend_outside(fig, axs[0, 0], ncol=3)
+        val = np.array([100 * st[n]["share"] for n, _ in _BAR_GROUPS])
+        err = np.array([[100 * (st[n]["share"] - st[n]["lo"]) for n, _ in _BAR_GROUPS],
+                        [100 * (st[n]["hi"] - st[n]["share"]) for n, _ in _BAR_GROUPS]])
+        xj = x + (j - (len(mc) - 1) / 2) * w
+        ax.bar(xj, val, w, color=COLORS[key], yerr=err,
+               error_kw=dict(lw=0.8, capsize=1.5, ecolor="k"))
+        for xx, v in zip(xj, val):
+            if v == 0.0:                  # a bar of height 0 is a result, not missing data
+                ax.text(xx, 1.0, "0", color=COLORS[key], ha="center", va="bottom",
+                        fontsize="x-small", fontweight="bold")
+    j = [n for n, _ in _BAR_GROUPS].index(TARGET_NAMES[1])
+    ax.hlines(100 * lstat["share"], j - 0.45, j + 0.45, color="k", lw=2,
+              label=f"draws whose valve limit allows a {TARGETS['rise']:g} s rise at all")
+    for b in (1.5, 3.5, 5.5):
+        ax.axvline(b, color="0.6", lw=0.8)
+    ax.legend(fontsize="small", loc="upper right")
+    ax.set_xticks(x, [t for _, t in _BAR_GROUPS], fontsize="small")
+    ax.set(ylabel="draws meeting it [%]", ylim=(0, 119), xlim=(-0.5, len(_BAR_GROUPS) - 0.5),
+           title="design targets, absolute and relative to each draw's valve limit "
+                 "(bars: 95 % bootstrap intervals; 0: no draw meets it)")
+    plotting.legend_outside(fig, axs[0], ncol=3)
     fs.save(fig, "mc_distributions",
             f"Monte-Carlo over {', '.join(RANGE_TEXT.values())} (the same draws for each "
             f"controller: {_draws_text(cfg)}), {cfg['t_end']:g} s pulse: IAE, the worst "
             "edge's time to within 1 mm and to stay within 0.05 mm, and the share of draws "
-            "that meet each design target, with the share whose valve, fully open, allows the "
-            "rise time at all.")
+            "that meet each design target, absolute and relative to the draw's own valve "
+            "limit, with the share whose valve limit allows the absolute rise time at all.")
+
+
+def _bar_ticks(lo, hi):
+    """Colour-bar ticks [mm s] of a log scale from lo to hi: the ends themselves and the
+    1-2-5 values between that are not crowding them (the bar's ends are labelled)."""
+    inner = [m * 10.0 ** d for d in range(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
+             for m in (1.0, 2.0, 5.0)]
+    inner = [v for v in inner if lo * 1.25 < v < hi / 1.25]
+    return [lo] + inner + [hi]
 
 
 def _fig_map(fs, gmap, boundary, cfg):
+    """The gain map: Ki > 0 on a log axis; Ki = 0 (no place on a log axis) in a strip of its
+    own below, on the same colour scale."""
     kp, ki = cfg["map_kp"], cfg["map_ki"]
     ds = gmap.to_xarray()
     iae = ds["iae_m_s"].values * 1e3                 # (kp, ki) [mm s]
     ok = ds["status"].values == "ok"
-    fig, ax = plt.subplots(figsize=SIZES["single"])
-    ki_plot = np.where(ki > 0, ki, ki[ki > 0].min() / 10)      # Ki = 0 drawn one decade down
-    data = np.where(ok, iae, np.nan).T
-    mesh = ax.pcolormesh(kp, ki_plot, data, shading="nearest", cmap="viridis",
-                         norm=mcolors.LogNorm())
+    data = np.where(ok, iae, np.nan).T               # (ki, kp)
+    pos, zero = ki > 0, ki == 0
+    fin = data[np.isfinite(data)]
+    norm = mcolors.LogNorm(vmin=float(fin.min()), vmax=float(fin.max()))
+    fig = plt.figure(figsize=SIZES["single"])
+    gs = fig.add_gridspec(2, 2, height_ratios=(9, 1), width_ratios=(30, 1), hspace=0.08,
+                          wspace=0.05)
+    ax, ax0, cax = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[1, 0]), \
+        fig.add_subplot(gs[:, 1])
+    ax0.sharex(ax)
+    mesh = ax.pcolormesh(kp, ki[pos], data[pos], shading="nearest", cmap="viridis", norm=norm)
+    if zero.any():
+        ax0.pcolormesh(kp, [0.0, 1.0], np.repeat(data[zero][:1], 2, axis=0), shading="nearest",
+                       cmap="viridis", norm=norm)
+    ax0.set_yticks([0.5], ["Ki = 0"])
+    ax0.set_ylim(0.0, 1.0)
     bad = np.argwhere(~ok.T)
-    if bad.size:
-        ax.plot(kp[bad[:, 1]], ki_plot[bad[:, 0]], "x", color=PALETTE[3], ms=7,
-                label="run failed (left the state space)")
-    bar = fig.colorbar(mesh, ax=ax, label="IAE (log scale) [mm s]")
-    bar.ax.yaxis.set_major_locator(mticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
-    bar.ax.yaxis.set_major_formatter(mticker.FuncFormatter(lambda v, _: f"{v:g}"))
+    for a, row in ((ax, pos), (ax0, zero)):
+        b = bad[row[bad[:, 0]]] if bad.size else bad
+        if b.size:
+            yy = ki[b[:, 0]] if a is ax else np.full(len(b), 0.5)
+            a.plot(kp[b[:, 1]], yy, "x", color=PALETTE[3], ms=7,
+                   label="run failed (left the state space)" if a is ax else None)
+    ticks = _bar_ticks(norm.vmin, norm.vmax)
+    bar = fig.colorbar(mesh, cax=cax, label="IAE (log scale) [mm s]", ticks=ticks)
+    bar.ax.yaxis.set_major_formatter(mticker.FuncFormatter(lambda v, _: f"{v:.0f}"))
     bar.ax.yaxis.set_minor_formatter(mticker.NullFormatter())
-    ax.plot(boundary[:, 1], ki_plot, "w--", lw=2.5,
+    ax.plot(boundary[pos, 1], ki[pos], "w--", lw=2.5,
             path_effects=[pe.Stroke(linewidth=4.5, foreground="k"), pe.Normal()],
-            label="linear loop at mid-stroke: largest stable Kp")
+            label="linear loop at mid-stroke: largest stable Kp (Ki > 0)")
     ax.plot([8.0], [1e-5], "*", color="white", ms=14, mec="k", label="Table 4")
-    ax.set(xscale="log", yscale="log", xlabel="Kp [V/m]",
-           ylabel="Ki [V/m per sample] (Ki = 0: bottom row)",
+    ax.set(xscale="log", yscale="log", ylabel="Ki [V/m per sample]",
            title=f"Incremental PID (Kd = {MAP_KD:g}), pulse IAE over {cfg['t_end']:g} s")
-    plotting.legend_outside(fig, ax, ncol=3)
+    ax.tick_params(labelbottom=False)
+    ax0.set_xlabel("Kp [V/m]")
+    plotting.legend_outside(fig, ax, ncol=2)
     fs.save(fig, "gain_map",
             "Kp x Ki map of the pulse IAE on the nonlinear model (incremental PID, Kd = 1e-4, "
-            "consistent preset), with the linear loop's stability boundary at mid-stroke "
-            "(workbench.linear.stable_kp_range) and the runs that failed.")
+            "consistent preset; Ki = 0 in the strip below the log axis), with the linear "
+            "loop's stability boundary at mid-stroke (workbench.linear.stable_kp_range) and "
+            "the runs that failed.")
 
 
 def _fig_tornado(fs, tor, rank):
@@ -427,9 +580,11 @@ def _fig_tornado(fs, tor, rank):
     for ax, key in zip(axs.ravel(), keys):
         rows = sorted(tor[key], key=lambda r: max(abs(r["low_pct"]), abs(r["high_pct"])))
         y = np.arange(len(rows))
-        ax.barh(y, [r["low_pct"] for r in rows], color=PALETTE[5], label="parameter at the "
-                "low end of its range")
-        ax.barh(y, [r["high_pct"] for r in rows], color=PALETTE[4], alpha=0.7,
+        # side by side, opaque: overlapping translucent bars would mix a colour the legend
+        # does not have
+        ax.barh(y + 0.19, [r["low_pct"] for r in rows], height=0.38, color=PALETTE[5],
+                label="parameter at the low end of its range")
+        ax.barh(y - 0.19, [r["high_pct"] for r in rows], height=0.38, color=PALETTE[4],
                 label="parameter at the high end")
         ax.set_yticks(y, [f"{r['param']} ({rank[key][r['param']]:+.2f})" for r in rows],
                       fontsize="small")
@@ -472,8 +627,10 @@ def _rank(mc):
     return out
 
 
-def _stats(df):
-    """The numbers of one controller's Monte-Carlo (the table's row)."""
+def _stats(df, rel, limits):
+    """The numbers of one controller's Monte-Carlo (the table's row): `rel` its relative
+    targets (:func:`relative_columns`), `limits` the draws' valve limits
+    (:func:`rig_valve_limits`)."""
     ok = df[df["status"] == "ok"]
     iae = ok["iae_m_s"].to_numpy()
     q = np.percentile(iae, [5, 50, 95]) if iae.size else [math.nan] * 3
@@ -482,11 +639,21 @@ def _stats(df):
         if iae.size else np.array([math.nan])
     t1 = df["t_band_1mm_max_s"].fillna(math.inf).to_numpy()      # never: after every draw
     targets = {}
-    for name, flags in zip(TARGET_NAMES, meets_targets(df)):
-        share, lo, hi = bootstrap(flags.to_numpy())
-        h1, h2 = halves(flags.to_numpy())
+    flags_all = meets_targets(df) + meets_relative(rel)
+    for name, flags in zip(ALL_NAMES, flags_all):
+        share, lo, hi = bootstrap(np.asarray(flags))
+        h1, h2 = halves(np.asarray(flags))
         targets[name] = dict(share=share, lo=lo, hi=hi, first_half=h1, second_half=h2)
-    return dict(draws=len(df), runs_ok=len(ok), iae_p5_m_s=float(q[0]),
+    # the valve itself: draws on which no controller can rise within 0.4 s (the rig's valve
+    # limit misses it), and the controller's rise share on the draws where it can
+    allows = (limits.set_index("run")["limit_rise_s"].reindex(df["run"].to_numpy())
+              <= TARGETS["rise"]).to_numpy()
+    rise = np.asarray(flags_all[1])
+    valve_stats = dict(
+        share_valve_allows=float(allows.mean()) if allows.size else math.nan,
+        rise_where_valve_allows=float(rise[allows].mean()) if allows.any() else math.nan,
+        misses_valve_forces=float((~allows[~rise]).mean()) if (~rise).any() else math.nan)
+    return dict(valve=valve_stats, draws=len(df), runs_ok=len(ok), iae_p5_m_s=float(q[0]),
                 iae_median_m_s=float(q[1]), iae_p95_m_s=float(q[2]),
                 iae_median_lo_m_s=float(np.percentile(med, 2.5)),
                 iae_median_hi_m_s=float(np.percentile(med, 97.5)),
@@ -503,14 +670,154 @@ def _secs(v):
     return "never" if v == math.inf else "n/a" if not math.isfinite(v) else f"{v:.2f}"
 
 
+def _min_ratio(df, limits, edges):
+    """The least rise time over its draw's valve-limited rise, over the edges and draws [-]
+    (below 1: a run that beat the bound)."""
+    lim = limits.set_index("run").reindex(df["run"].to_numpy())
+    out = math.inf
+    for k, (a, b) in enumerate(edges, start=1):
+        d = "up" if b > a else "down"
+        r = df[f"rise_time_e{k}_s"].to_numpy(dtype=float) / lim[f"limit_rise_{d}_s"].to_numpy()
+        if np.any(np.isfinite(r)):
+            out = min(out, float(np.nanmin(r[np.isfinite(r)])))
+    return out
+
+
+def _summary_table(stats):
+    """The first table: per controller the IAE, the times, and every target's share."""
+    head = (["controller", "draws (ok)", "median IAE [mm s] (95 %)", "IAE 5-95 % [mm s]",
+             "worst edge to 1 mm, median [s]", "an edge never within 1 mm [%]"]
+            + [f"{n} [%]" for n in TARGET_NAMES[:-1]] + ["all targets [%] (95 %)"]
+            + [f"{n} [%]" for n in REL_NAMES[:-1]] + ["all relative targets [%] (95 %)"])
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for key, st in stats.items():
+        tg = st["targets"]
+        al, ar = tg[TARGET_NAMES[-1]], tg[REL_NAMES[-1]]
+        lines.append(
+            f"| {CONTROLLERS[key][0]} | {st['draws']} ({st['runs_ok']}) | "
+            f"{st['iae_median_m_s'] * 1e3:.1f} ({st['iae_median_lo_m_s'] * 1e3:.1f}-"
+            f"{st['iae_median_hi_m_s'] * 1e3:.1f}) | {st['iae_p5_m_s'] * 1e3:.1f}-"
+            f"{st['iae_p95_m_s'] * 1e3:.1f} | {_secs(st['t_1mm_median_s'])} | "
+            f"{_pct(st['never_1mm'])} | "
+            + " | ".join(_pct(tg[n]["share"]) for n in TARGET_NAMES[:-1])
+            + f" | {_pct(al['share'])} ({_pct(al['lo'])}-{_pct(al['hi'])}) | "
+            + " | ".join(_pct(tg[n]["share"]) for n in REL_NAMES[:-1])
+            + f" | {_pct(ar['share'])} ({_pct(ar['lo'])}-{_pct(ar['hi'])}) |")
+    return lines
+
+
+def _stability_table(stats):
+    lines = ["How stable the shares are: each share with its 95 % bootstrap interval, and on "
+             "each half of the draws (two independent samples of half the size; `targets.csv` "
+             "has every target).", "",
+             "| controller | target | share [%] | 95 % interval [%] | first half [%] | "
+             "second half [%] |", "|---|---|---|---|---|---|"]
+    for key, st in stats.items():
+        for n in ALL_NAMES:
+            v = st["targets"][n]
+            if key in PAPER and n not in (TARGET_NAMES[-1], REL_NAMES[-1]):
+                continue
+            lines.append(f"| {CONTROLLERS[key][0]} | {n} | {_pct(v['share'])} | "
+                         f"{_pct(v['lo'])}-{_pct(v['hi'])} | {_pct(v['first_half'])} | "
+                         f"{_pct(v['second_half'])} |")
+    return lines
+
+
+def _valve_table(stats):
+    """The valve's share and the controller's, apart."""
+    rise = TARGET_NAMES[1]
+    lines = ["The valve and the controller apart: on a draw whose own valve limit (the fastest "
+             "full-open travel from an admissible rest, `wb.design.valve_limit`, a bound no "
+             f"controller beats) is slower than {TARGETS['rise']:g} s, the absolute rise "
+             "target is out of any controller's reach; the relative rise target asks for "
+             f"{REL['rise_factor']:g} x that limit instead.", "",
+             f"| controller | {rise} [%] | the valve allows a {TARGETS['rise']:g} s rise [%] "
+             f"| {rise} where the valve allows it [%] | misses of {rise} the valve forces "
+             f"[% of the misses] | {REL_NAMES[1]} [%] | {REL_NAMES[0]} [%] |",
+             "|---|---|---|---|---|---|---|"]
+    for key, st in stats.items():
+        tg, v = st["targets"], st["valve"]
+        lines.append(f"| {CONTROLLERS[key][0]} | {_pct(tg[rise]['share'])} | "
+                     f"{_pct(v['share_valve_allows'])} | {_pct(v['rise_where_valve_allows'])} | "
+                     f"{_pct(v['misses_valve_forces'])} | {_pct(tg[REL_NAMES[1]]['share'])} | "
+                     f"{_pct(tg[REL_NAMES[0]]['share'])} |")
+    return lines
+
+
+def _key_numbers(st, rank_key):
+    tg = st["targets"]
+    al, ar = tg[TARGET_NAMES[-1]], tg[REL_NAMES[-1]]
+    return dict(
+        draws=st["draws"], runs_ok=st["runs_ok"], iae_median_m_s=st["iae_median_m_s"],
+        iae_p5_m_s=st["iae_p5_m_s"], iae_p95_m_s=st["iae_p95_m_s"],
+        share_all_targets=al["share"], share_all_targets_lo=al["lo"],
+        share_all_targets_hi=al["hi"],
+        share_band_50um_1s=tg[TARGET_NAMES[0]]["share"],
+        share_rise_0p4s=tg[TARGET_NAMES[1]]["share"],
+        share_overshoot_1mm=tg[TARGET_NAMES[2]]["share"],
+        share_no_endstop=tg[TARGET_NAMES[3]]["share"],
+        share_all_relative=ar["share"], share_all_relative_lo=ar["lo"],
+        share_all_relative_hi=ar["hi"],
+        share_rel_band=tg[REL_NAMES[0]]["share"], share_rel_rise=tg[REL_NAMES[1]]["share"],
+        share_rise_0p4s_where_valve_allows=st["valve"]["rise_where_valve_allows"],
+        top_sensitivity=max(rank_key, key=lambda c: abs(rank_key[c])))
+
+
+def _headline(stats, vstat, lstat, ratio_min, lim_ratio_min, cfg):
+    """The computed headline: the best design by each target set, and the valve's part."""
+    designs = [k for k in stats if k not in PAPER]
+
+    def best(name):
+        return max(designs, key=lambda k: stats[k]["targets"][name]["share"])
+    b_abs, b_rel = best(TARGET_NAMES[-1]), best(REL_NAMES[-1])
+    bst = stats[b_abs]["targets"]
+    worst = min(TARGET_NAMES[:-1], key=lambda n: bst[n]["share"])
+    rst = stats[b_rel]["targets"]
+    worst_rel = min(REL_NAMES[:-1] + TARGET_NAMES[2:4], key=lambda n: rst[n]["share"])
+    rise = TARGET_NAMES[1]
+    b_rise = best(rise)
+    cond = {k: stats[k]["valve"]["rise_where_valve_allows"] for k in designs}
+    forced = {k: stats[k]["valve"]["misses_valve_forces"] for k in designs}
+    a, r = bst[TARGET_NAMES[-1]], rst[REL_NAMES[-1]]
+    return [
+        f"**By the absolute targets** the design that meets all of them most often is the "
+        f"{CONTROLLERS[b_abs][0]} ({_pct(a['share'])} % of its draws, 95 % interval "
+        f"{_pct(a['lo'])}-{_pct(a['hi'])} %); the target it misses most is \"{worst}\" "
+        f"({_pct(bst[worst]['share'])} % meet it). **By the relative targets** (each draw "
+        f"against its own valve limit) it is the {CONTROLLERS[b_rel][0]} ({_pct(r['share'])} "
+        f"%, {_pct(r['lo'])}-{_pct(r['hi'])} %); its weakest relative target is \"{worst_rel}\""
+        f" ({_pct(rst[worst_rel]['share'])} %).", "",
+        ("**Most of the absolute rise target's misses are the valve's, not the controller's."
+         "** " if min(forced.values()) > 0.5 else "**The valve's part in the absolute rise "
+         "target's misses.** ")
+        + f"The rig's "
+        f"valve limit (`mc_valve_limit.csv`, `limit_rise_s`: the slower direction) allows a "
+        f"{TARGETS['rise']:g} s rise on only {_pct(lstat['share'])} % of the "
+        f"{_first(lstat['draws'], cfg)}draws (95 % interval {_pct(lstat['lo'])}-"
+        f"{_pct(lstat['hi'])} %; median limit {lstat['median_s']:.3f} s); on the others no "
+        f"controller can meet it. Of the designs' misses of \"{rise}\", "
+        f"{_pct(min(forced.values()))}-{_pct(max(forced.values()))} % are on such draws; where "
+        f"the valve allows it the designs meet it on {_pct(min(cond.values()))}-"
+        f"{_pct(max(cond.values()))} % of the draws (the best, the {CONTROLLERS[b_rise][0]}, on "
+        f"{_pct(stats[b_rise]['targets'][rise]['share'])} % of all its draws). Over the "
+        f"designs' edges and draws the least rise over its draw's limit is "
+        f"{lim_ratio_min:.3f} (below 1: a run beat the bound; `wb.design.valve_limit` states "
+        f"where it can, by up to 0.8 % for the rise). The earlier estimate, the full-open travel "
+        f"from the balanced rest (`valve_rise_s`), allows {TARGETS['rise']:g} s on "
+        f"{_pct(vstat['share'])} % of the {_first(vstat['draws'], cfg)}draws (median "
+        f"{_secs(vstat['median_s'])} s); the designs' edges are down to {ratio_min:.3f} times "
+        "it" + (", since they start from other pressures than the balanced rest: it is no "
+                "bound." if ratio_min < 1 else ".")]
+
+
 def build(fs) -> None:
     t0 = time.perf_counter()
     cfg = dict(n=N_DRAWS, n_design=N_DESIGN, t_end=T_END, map_kp=MAP_KP, map_ki=MAP_KI)
     if fs.quick:
         cfg.update(QUICK)
-    mc, gmap, oat, valve, times = _run_all(cfg)
+    mc, gmap, oat, valve, limits, edges, rel, times = _run_all(cfg)
     boundary = stability_boundary(cfg["map_ki"])
-    stats = {k: _stats(df) for k, df in mc.items()}
+    stats = {k: _stats(df, rel[k], limits) for k, df in mc.items()}
     tor, rank = _tornado_rows(oat), _rank(mc)
     lab = band_label(TARGETS["band"])
     keep = ["run", "C", "Fsfmax", "beta", "Fdf_per_Fsfmax", "Fdf", "mass", "Ps", "iae_m_s",
@@ -518,7 +825,9 @@ def build(fs) -> None:
             "rise_time_max_s", "overshoot_max_m", "endstop_time_s", "u_tv_V", "status",
             "message"]
     for key, df in mc.items():
-        wb.ensemble.save(df[keep], fs.dir / f"mc_{key}.csv")
+        out = df[keep].merge(rel[key].astype({c: float for c in ("rel_rise_ok", "rel_band_ok",
+                                                                  "rel_ok")}), on="run")
+        wb.ensemble.save(out, fs.dir / f"mc_{key}.csv")
     wb.ensemble.save(gmap.frame[["run", "kp", "ki", "iae_m_s", "t_band_1mm_max_s",
                                  "endstop_time_s", "status", "message"]], fs.dir / "gain_map.csv")
     # the lower edge is where a pole near z = 1 crosses the unit circle so slowly that its
@@ -532,94 +841,50 @@ def build(fs) -> None:
     fs.rows_csv("tornado.csv", [dict(controller=k, **r) for k, rows in tor.items() for r in rows])
     fs.rows_csv("targets.csv", [dict(controller=k, target=n, draws=float(st["draws"]), **v)
                                 for k, st in stats.items() for n, v in st["targets"].items()])
-    vflags = (valve["valve_rise_s"] <= TARGETS["rise"]).to_numpy()
-    vshare, vlo, vhi = bootstrap(vflags)
+    vshare, vlo, vhi = bootstrap((valve["valve_rise_s"] <= TARGETS["rise"]).to_numpy())
     vstat = dict(share=vshare, lo=vlo, hi=vhi, median_s=float(np.median(valve["valve_rise_s"])),
                  draws=len(valve))
-    wb.ensemble.save(valve, fs.dir / "mc_valve_limit.csv")
-    _fig_mc(fs, mc, stats, vstat, cfg)
+    lshare, llo, lhi = bootstrap((limits["limit_rise_s"] <= TARGETS["rise"]).to_numpy())
+    lstat = dict(share=lshare, lo=llo, hi=lhi, median_s=float(np.median(limits["limit_rise_s"])),
+                 draws=len(limits))
+    wb.ensemble.save(limits.merge(valve, on="run", how="left"), fs.dir / "mc_valve_limit.csv")
+    _fig_mc(fs, mc, stats, lstat, cfg)
     _fig_map(fs, gmap, boundary, cfg)
     _fig_tornado(fs, tor, rank)
 
     # ---- prose from the numbers
     lines = [f"Monte-Carlo: {', '.join(RANGE_TEXT.values())}, uniform, seed {SEED}; "
              f"{cfg['t_end']:g} s pulse. {_draws_text(cfg, long=True)}; the designs are the "
-             "design study's presets, designed once on the nominal consistent preset. Targets "
-             "(the design issue's): "
+             "design study's presets, designed once on the nominal consistent preset. "
+             "Absolute targets (the design issue's): "
              f"within {TARGETS['band'] * 1e3:g} mm of each target from {TARGETS['within']:g} s "
              f"after each edge on, 10-90 % rise time <= {TARGETS['rise']:g} s, overshoot <= "
-             f"{TARGETS['overshoot'] * 1e3:g} mm, no end-stop contact. Intervals: 95 % "
-             f"percentile bootstrap over the draws ({N_BOOT} resamples).", ""]
-    head = (["controller", "draws (ok)", "median IAE [mm s] (95 %)", "IAE 5-95 % [mm s]",
-             "worst edge to 1 mm, median [s]", "an edge never within 1 mm [%]"]
-            + [f"{n} [%]" for n in TARGET_NAMES[:-1]] + ["all targets [%] (95 %)"])
-    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+             f"{TARGETS['overshoot'] * 1e3:g} mm, no end-stop contact. Relative targets "
+             "(`wb.design.RELATIVE_TARGETS`, against each draw's own valve limit): rise <= "
+             f"{REL['rise_factor']:g} x the valve-limited rise of the edge, within "
+             f"{REL['band'] * 1e3:g} mm from max({REL['within']:g} s, the valve-limited 90 % "
+             f"arrival + {REL['after_arrival']:g} s), the same overshoot and end stops. "
+             f"Intervals: 95 % percentile bootstrap over the draws ({N_BOOT} resamples).", ""]
+    lines += _summary_table(stats)
+    lines += [""] + _stability_table(stats) + [""] + _valve_table(stats)
     order = [k for k in stats if k not in PAPER] + [k for k in stats if k in PAPER]
     fs.numbers["share_all_targets"] = {k: stats[k]["targets"][TARGET_NAMES[-1]]["share"]
                                        for k in order}
+    fs.numbers["share_all_relative_targets"] = {
+        k: stats[k]["targets"][REL_NAMES[-1]]["share"] for k in order}
     for key, st in stats.items():
-        tg = st["targets"]
-        al = tg[TARGET_NAMES[-1]]
-        lines.append(
-            f"| {CONTROLLERS[key][0]} | {st['draws']} ({st['runs_ok']}) | "
-            f"{st['iae_median_m_s'] * 1e3:.1f} ({st['iae_median_lo_m_s'] * 1e3:.1f}-"
-            f"{st['iae_median_hi_m_s'] * 1e3:.1f}) | {st['iae_p5_m_s'] * 1e3:.1f}-"
-            f"{st['iae_p95_m_s'] * 1e3:.1f} | {_secs(st['t_1mm_median_s'])} | "
-            f"{_pct(st['never_1mm'])} | "
-            + " | ".join(_pct(tg[n]["share"]) for n in TARGET_NAMES[:-1])
-            + f" | {_pct(al['share'])} ({_pct(al['lo'])}-{_pct(al['hi'])}) |")
-        fs.numbers[key] = dict(
-            draws=st["draws"], runs_ok=st["runs_ok"], iae_median_m_s=st["iae_median_m_s"],
-            iae_p5_m_s=st["iae_p5_m_s"], iae_p95_m_s=st["iae_p95_m_s"],
-            share_all_targets=al["share"], share_all_targets_lo=al["lo"],
-            share_all_targets_hi=al["hi"],
-            share_band_50um_1s=tg[TARGET_NAMES[0]]["share"],
-            share_rise_0p4s=tg[TARGET_NAMES[1]]["share"],
-            share_overshoot_1mm=tg[TARGET_NAMES[2]]["share"],
-            share_no_endstop=tg[TARGET_NAMES[3]]["share"],
-            top_sensitivity=max(rank[key], key=lambda c: abs(rank[key][c])))
-    lines += ["", "How stable the shares are: each share with its 95 % bootstrap interval, and "
-              "on each half of the draws (two independent samples of half the size; "
-              "`targets.csv` has every target).", "",
-              "| controller | target | share [%] | 95 % interval [%] | first half [%] | "
-              "second half [%] |", "|---|---|---|---|---|---|"]
-    for key, st in stats.items():
-        for n in TARGET_NAMES:
-            v = st["targets"][n]
-            if key in PAPER and n != TARGET_NAMES[-1]:
-                continue
-            lines.append(f"| {CONTROLLERS[key][0]} | {n} | {_pct(v['share'])} | "
-                         f"{_pct(v['lo'])}-{_pct(v['hi'])} | {_pct(v['first_half'])} | "
-                         f"{_pct(v['second_half'])} |")
-    best_key = max((k for k in stats if k not in PAPER),
-                   key=lambda k: stats[k]["targets"][TARGET_NAMES[-1]]["share"])
-    bst = stats[best_key]["targets"]
-    worst_target = min(TARGET_NAMES[:-1], key=lambda n: bst[n]["share"])
-    rise_name = TARGET_NAMES[1]
+        fs.numbers[key] = _key_numbers(st, rank[key])
     vr = valve.set_index("run")["valve_rise_s"]
     ratio_min = min(float(np.nanmin(df.set_index("run")["rise_time_max_s"].reindex(vr.index)
                                     / vr)) for k, df in mc.items() if k not in PAPER)
-    best_rise = max((k for k in stats if k not in PAPER),
-                    key=lambda k: stats[k]["targets"][rise_name]["share"])
-    lines += ["", f"Across the spread the design that meets all targets most often is the "
-              f"{CONTROLLERS[best_key][0]} ({_pct(bst[TARGET_NAMES[-1]]['share'])} % of its "
-              f"draws, 95 % interval {_pct(bst[TARGET_NAMES[-1]]['lo'])}-"
-              f"{_pct(bst[TARGET_NAMES[-1]]['hi'])} %); the target it misses most is "
-              f"\"{worst_target}\" ({_pct(bst[worst_target]['share'])} % meet it).",
-              "", f"The rise target is at the valve's limit. From rest at one pulse target with "
-              f"the valve fully open towards the other (open loop, `mc_valve_limit.csv`), the "
-              f"slider rises 10-90 % within {TARGETS['rise']:g} s in both directions on "
-              f"{_pct(vshare)} % of the {_first(vstat['draws'], cfg)}draws (95 % interval "
-              f"{_pct(vlo)}-{_pct(vhi)} %; median of the slower direction "
-              f"{_secs(vstat['median_s'])} s). A closed loop starts its edges from its own "
-              f"pressures, not the rest state, but gains little on that: over the designs and "
-              f"these draws its worst edge's rise time is at least {ratio_min:.3f} times the "
-              f"full-open travel's. The best design on this target, the "
-              f"{CONTROLLERS[best_rise][0]}, meets it on "
-              f"{_pct(stats[best_rise]['targets'][rise_name]['share'])} % of its draws."]
-    fs.numbers["valve_limit"] = dict(share_rise_possible=vshare, share_lo=vlo, share_hi=vhi,
-                                     median_rise_s=vstat["median_s"], draws=vstat["draws"],
-                                     closed_over_open_rise_min=ratio_min)
+    lim_ratio_min = min(_min_ratio(df, limits, edges) for k, df in mc.items() if k not in PAPER)
+    lines += [""] + _headline(stats, vstat, lstat, ratio_min, lim_ratio_min, cfg)
+    fs.numbers["valve_limit"] = dict(share_rise_possible=lshare, share_lo=llo, share_hi=lhi,
+                                     median_rise_s=lstat["median_s"], draws=lstat["draws"],
+                                     closed_over_limit_rise_min=lim_ratio_min,
+                                     balanced_rest_share_rise_possible=vshare,
+                                     balanced_rest_median_rise_s=vstat["median_s"],
+                                     closed_over_balanced_rest_rise_min=ratio_min)
     ds = gmap.to_xarray()
     kp, ki = cfg["map_kp"], cfg["map_ki"]
     iae = np.where(ds["status"].values == "ok", ds["iae_m_s"].values, np.nan)
