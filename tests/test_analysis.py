@@ -266,3 +266,85 @@ def test_model_set_builds_deterministically_without_layout_warnings(tmp_path):
         assert len(s["figures"]) == 6
         outs.append({p.name: p.read_bytes() for p in fs.dir.iterdir()})
     assert outs[0] == outs[1]
+
+
+# ------------------------------------------------------------------ the relative targets
+def test_design_relative_verdict_is_relative_targets_of_a_direct_simulate():
+    """analysis.design reports, beside each absolute verdict, the relative one (issue 22 item
+    1): its rise ratio and band verdict are wb.design.relative_targets of the same run made
+    directly with wb.simulate, and its "every relative target" verdict is that with the
+    noisy band, the overshoot, the end stops and the sine; one design meets the set, the
+    Table 4 PID does not."""
+    import numpy as np
+
+    import workbench as wb
+    from analysis import design as D
+    from workbench.design.targets import sine_target
+    t_end = 26.0                       # 3 pulse edges; the sine's second period ends at 8 pi
+    ctrl = {n: D.CONTROLLERS[n] for n in ("pid4", "cascade")}
+    b = D.benchmark(ctrl, presets=("consistent",), t_end=t_end, keep_runs=True)
+    tg = D.targets(b, "consistent")
+    rel = D.relative_targets_rows(b, "consistent")
+    rows = {r["key"]: r for r in rel}
+    absolute, relative = D.verdicts(tg, rel)
+    p = wb.ServoParams.consistent()
+    plant = wb.Plant(p)
+    for n in ctrl:
+        def run(ref, sensors=None):
+            return wb.simulate(plant, ctrl[n](p, ref), wb.reference.pulse() if ref == "pulse"
+                               else wb.reference.sine(), t_end, sensors=sensors)
+        ideal, noisy = run("pulse"), run("pulse", wb.Sensors.noisy(0))
+        s = wb.design.relative_targets(ideal)
+        sn = wb.design.relative_targets(noisy, targets=dict(band=D.NOISY_BAND))
+        # the same run, simulated twice: equal to rounding of the metric's interpolation
+        assert rows["rel_rise"][n][0] == pytest.approx(s["rise_ratio"], rel=1e-12)
+        assert rows["rel_rise"][n][1] == s["rise_ok"]
+        assert rows["rel_fine_ideal"][n][1] == s["band_ok"]
+        assert rows["rel_fine_noisy"][n][1] == sn["band_ok"]
+        sine_runs = [run("sine", sens) for sens in (None, wb.Sensors.noisy(0))]
+        sines = [sine_target(r) for r in sine_runs]
+        stops = not any(float(np.max(np.abs(r.y))) >= p.y_max * (1 - 1e-9)
+                        or wb.metrics.endstop_time(r) > 0
+                        for r in [ideal, noisy] + sine_runs)
+        direct = (s["ok"] and sn["band_ok"] and sn["overshoot_ok"]
+                  and all(x["sine_ok"] for x in sines) and stops)
+        assert relative[n] == direct
+    assert relative["cascade"] and absolute["cascade"]
+    assert not relative["pid4"] and not absolute["pid4"]
+    # an edge of the Table 4 PID never rises 90 %: its worst ratio is inf, not the largest
+    # of the other edges' (a regression: max() over a NaN kept whichever came first)
+    assert rows["rel_rise"]["pid4"][0] == math.inf
+
+
+def test_ensembles_relative_columns_are_the_librarys_relative_targets_of_each_run():
+    """analysis.ensembles.relative_columns, read from the per-edge columns against each
+    draw's valve limit (rig_valve_limits), gives per run what
+    wb.design.targets.ensemble_columns computes from the whole run; on these draws some
+    runs meet the relative targets and some do not."""
+    import numpy as np
+
+    from analysis import ensembles as E
+    from workbench.design.targets import ensemble_columns
+    from workbench.ensemble import MonteCarlo, Outputs
+    import workbench as wb
+    base = E.mc_spec(E.force_cascade, 4, 14.0)
+    spec = MonteCarlo(E.force_cascade, base.draws, n=4, seed=E.SEED, t_end=14.0,
+                      outputs=Outputs(bands=E.OUTPUTS.bands, per_edge=True,
+                                      extra=ensemble_columns))
+    df = wb.run_ensemble(spec).frame
+    edges = E.reference_edges(spec)
+    assert edges == [(-0.09, 0.09), (0.09, -0.09)]
+    limits = E.rig_valve_limits(spec, edges)
+    rel = E.relative_columns(df, limits, edges)
+    for mine, lib in (("rel_ok", "rel_ok"), ("rel_rise_ok", "rel_rise_ok"),
+                      ("rel_band_ok", "rel_band_ok")):
+        assert rel[mine].tolist() == (df[lib] == 1.0).tolist(), mine
+    # the same numbers from two readings of one run: equal to the last bits
+    assert rel["rel_rise_ratio_max"].to_numpy() == pytest.approx(
+        df["rel_rise_ratio"].to_numpy(), rel=1e-12)
+    assert rel["rel_within_max_s"].to_numpy() == pytest.approx(df["rel_within_s"].to_numpy(),
+                                                               rel=1e-12)
+    assert limits["limit_rise_s"].to_numpy() == pytest.approx(df["valve_rise_s"].to_numpy(),
+                                                              rel=1e-12)
+    assert 0 < int(rel["rel_ok"].sum()) < len(rel)
+    assert np.all(limits["limit_rise_s"] >= limits["limit_rise_up_s"])

@@ -292,7 +292,8 @@ def relative_targets_rows(bench: Benchmark, preset: str = "consistent") -> list:
                  "noisy sensor (worst abs(e))")]
     for n in names:
         ideal = edge_targets(bench.runs[(n, preset, "pulse", "ideal")])
-        ratio = max(r["rise_ratio"] for r in ideal)
+        ratios = [r["rise_ratio"] for r in ideal]       # an edge that never rises: inf (as
+        ratio = math.inf if any(math.isnan(v) for v in ratios) else max(ratios)  # targets)
         rows[0][n] = (ratio, all(r["rise_ok"] for r in ideal))
         rows[1][n] = (max(r["max_abs_error_after"] for r in ideal),
                       all(r["band_ok"] for r in ideal))
