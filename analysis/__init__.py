@@ -20,6 +20,7 @@ STUDIES = {
     "design": "designed controllers against the paper's: pulse, sine, targets, margins",
     "ensembles": "Monte-Carlo of the rig's spread, the PID's Kp x Ki map, sensitivity (workbench.ensemble)",
     "model": "beyond the paper's model: each option on the pulse runs, poles, friction, rig metric",
+    "robust": "every design on the rig a user has: the spread, the model options, small steps, the sine, the rig's sensors",
 }
 
 

@@ -1,0 +1,170 @@
+"""The figures of the robust study (``analysis/robust.py``): share-meeting bars with their
+intervals, the worst draws' traces, the limit cycles on the velocity-weakening friction laws,
+and a map of the issue's targets per design."""
+from __future__ import annotations
+
+import math
+
+import matplotlib.colors as mcolors
+import numpy as np
+
+import workbench as wb
+from workbench import plotting
+from workbench.controllers import registry
+from workbench.design import robust
+from workbench.plotting import PALETTE
+
+from ._common import SIZES, plt, thin
+
+__all__ = ["shares", "worst_cases", "limit_cycles", "goal_map", "rerun", "LIMIT_OPTIONS",
+           "LIMIT_WINDOW"]
+
+#: The options whose limit cycles are zoomed, and the window [s] (the end of the run's last
+#: half period).
+LIMIT_OPTIONS = ("stribeck", "zeroband_stop")
+LIMIT_WINDOW = 4.0
+#: The share bars: the flag of robust.judge's (a) and how the legend says it.
+_BARS = (("absolute", "absolute targets (0.05 mm from 1 s, rise 0.4 s, ...)"),
+         ("relative", "relative targets (against each draw's valve limit)"),
+         ("fine", "within 0.1 mm from 1 s after each edge"),
+         ("end", "every half period ends within 0.2 mm"))
+
+
+def _dashed(name):
+    return "--" if name.endswith("-adaptive") else "-"
+
+
+def shares(fs, judged, cfg, label, color):
+    """Bars: the share of the draws of (a) meeting each target set, with 95 % intervals."""
+    names = list(judged)
+    fig, ax = plt.subplots(figsize=(SIZES["single"][0] + 2.0, 1.0 + 0.75 * len(names)))
+    y = np.arange(len(names))[::-1]
+    h = 0.8 / len(_BARS)
+    for k, (key, text) in enumerate(_BARS):
+        v = np.array([judged[n]["a"][key]["share"] for n in names]) * 100
+        lo = np.array([judged[n]["a"][key]["lo"] for n in names]) * 100
+        hi = np.array([judged[n]["a"][key]["hi"] for n in names]) * 100
+        ax.barh(y + (1.5 - k) * h, v, h, color=PALETTE[[7, 0, 2, 1][k]], label=text,
+                xerr=np.array([v - lo, hi - v]), error_kw=dict(lw=0.8, capsize=1.5,
+                                                               ecolor="k"))
+    for goal, ls in ((95, "--"), (99, ":")):
+        ax.axvline(goal, color="k", lw=0.8, ls=ls)
+    ax.set_yticks(y, [label(n) for n in names])
+    ax.set(xlim=(0, 100.5), xlabel="draws meeting the target [%]",
+           title=f"The spread, {cfg['n']} draws, {cfg['t_end']:g} s pulse: share meeting each "
+                 "target set\n(bars: 95 % bootstrap intervals; the issue's 95 % and 99 % "
+                 "dashed and dotted)")
+    plotting.legend_outside(fig, ax, ncol=2)
+    fs.save(fig, "shares", f"The spread ({cfg['n']} draws: friction 0.7-1.5 x, mass 0.3-1.5 kg, "
+            "supply -20..+10 %, C +/-15 %): the share of the draws each design takes through "
+            "the absolute targets, the relative ones, 0.1 mm from 1 s after each edge and half "
+            "periods ending within 0.2 mm, with 95 % bootstrap intervals.")
+
+
+def rerun(spec, i: int, controller=None):
+    """Run `i` of an ensemble specification as one :func:`workbench.simulate` (its rig, model,
+    substeps, reference and rest state at ``spec.y0``): the run the ensemble's row reduces."""
+    run = spec.run(i)
+    params, model = spec.make_params(run), spec.make_model(run)
+    plant = wb.Plant(params, model)
+    op = wb.operating_point(params, spec.y0, model=plant.options)
+    nsub = spec.make_nsub(run)
+    return wb.simulate(plant, spec.make_controller(run) if controller is None else controller,
+                       spec.make_reference(run), spec.t_end, x0=op.x, u0=op.u, Ts=spec.Ts,
+                       nsub=nsub, sensors=spec.make_sensors(run),
+                       accuracy=spec.accuracy if nsub is None else None)
+
+
+def _worst_index(df):
+    v = df["rel_max_abs_error_after_m"].to_numpy(dtype=float)
+    v = np.where((df["status"] != "ok").to_numpy() | np.isnan(v), math.inf, v)
+    return int(np.argmax(v))
+
+
+def worst_cases(fs, runs, head, cfg, label, color, spread_spec, n_worst):
+    """The worst draw of (a) (the largest |e| from each edge's relative band delay on) of the
+    best-ranked designs, re-simulated: error (log) and command."""
+    names = head["ranked"][:n_worst]
+    fig, axs = plt.subplots(2, 1, sharex=True, figsize=SIZES["tall"])
+    for n in names:
+        df = runs[n]["spread"]
+        i = _worst_index(df)
+        res = rerun(spread_spec(n, cfg["n"], cfg["t_end"]), i)
+        r = df.iloc[i]
+        text = (f"{label(n)}: draw {i} (friction {r['Fsfmax'] / robust._P0.Fsfmax:.2f} x, "
+                f"mass {r['mass']:.2f} kg, Ps {(r['Ps'] - robust._P0.Pe) / 1e6:.3f} MPa gauge)")
+        axs[0].semilogy(thin(res.t), np.maximum(thin(np.abs(res.e)), 1e-7) * 1e3, color=color(n),
+                        ls=_dashed(n), lw=1, label=text)
+        axs[1].plot(thin(res.t), thin(res.u), color=color(n), ls=_dashed(n), lw=0.7)
+    for b in (1e-3, 1e-4, 5e-5):
+        axs[0].axhline(b * 1e3, color="k", lw=0.6, ls="--")
+    axs[0].set(ylabel="|e| = |r - y| [mm]", ylim=(1e-4, 300),
+               title="The worst draw of the spread of the best-ranked designs (the largest "
+                     "abs(e) after each edge's band delay)\nbands 1, 0.1, 0.05 mm dashed")
+    axs[1].set(ylabel="valve command u [V]", xlabel="time [s]")
+    plotting.legend_outside(fig, axs[0], ncol=1)
+    fs.save(fig, "worst_cases", "The worst draw of the spread for each of the "
+            f"{len(names)} best-ranked designs, re-simulated: error (log) and valve command.")
+
+
+def _limit_runs(judged, cfg):
+    out = {}
+    for opt in LIMIT_OPTIONS:
+        if opt not in cfg["options"]:
+            continue
+        for n in judged:
+            spec = robust.option_cases(registry.factory(n), labels=[opt], include_base=False,
+                                       t_end=cfg["t_end"])
+            out[(opt, n)] = rerun(spec, 0)
+    return out
+
+
+def limit_cycles(fs, judged, cfg, label, color):
+    """The last seconds of the pulse on the Stribeck and F_stop friction laws: the hunting
+    (or its absence) of every design."""
+    runs = _limit_runs(judged, cfg)
+    opts = [o for o in LIMIT_OPTIONS if o in cfg["options"]]
+    if not opts:
+        return
+    fig, axs = plt.subplots(len(opts), 1, sharex=True, figsize=SIZES["tall"], squeeze=False)
+    t1 = cfg["t_end"]
+    for ax, opt in zip(axs[:, 0], opts):
+        for n in judged:
+            res = runs[(opt, n)]
+            sel = res.t >= t1 - LIMIT_WINDOW
+            ax.plot(res.t[sel], res.e[sel] * 1e3, color=color(n), ls=_dashed(n), lw=0.9,
+                    label=label(n))
+        for b in (-5e-5, 5e-5):
+            ax.axhline(b * 1e3, color="k", lw=0.6, ls="--")
+        ax.set(ylabel="e = r - y [mm]", yscale="symlog",
+               title=f"{opt} friction, nominal rig: the last {LIMIT_WINDOW:g} s of the pulse "
+                     "(symmetric log axis, linear within 0.01 mm; 0.05 mm dashed)")
+        ax.set_yscale("symlog", linthresh=1e-2)
+    axs[-1, 0].set_xlabel("time [s]")
+    plotting.legend_outside(fig, axs[0, 0], ncol=3)
+    fs.save(fig, "limit_cycle", "Limit cycles on the velocity-weakening friction laws "
+            f"({', '.join(opts)}): the error over the last {LIMIT_WINDOW:g} s of the pulse, "
+            "every design.")
+
+
+def goal_map(fs, judged, label):
+    """Designs x the issue's targets: met, missed, or not applicable."""
+    names = list(judged)
+    goals = list(next(iter(judged.values()))["goals"])
+    val = np.array([[np.nan if judged[n]["goals"][g] is None else float(judged[n]["goals"][g])
+                     for g in goals] for n in names])
+    fig, ax = plt.subplots(figsize=SIZES["wide"])
+    cmap = mcolors.ListedColormap([PALETTE[3], PALETTE[2]])
+    ax.imshow(np.ma.masked_invalid(val), cmap=cmap, vmin=0, vmax=1, aspect="auto")
+    for i in range(len(names)):
+        for j in range(len(goals)):
+            v = val[i, j]
+            ax.text(j, i, "n/a" if np.isnan(v) else "met" if v else "missed", ha="center",
+                    va="center", fontsize="small", color="k" if np.isnan(v) else "w")
+    ax.set_xticks(range(len(goals)), [g.replace(": ", ":\n", 1) for g in goals],
+                  fontsize="x-small")
+    ax.set_yticks(range(len(names)), [label(n) for n in names], fontsize="small")
+    ax.set_title("The issue's targets per design (n/a: no linear analysis of the design)")
+    fs.save(fig, "targets_map", "Which of the issue's targets each design meets: (a) the "
+            "spread, (b) the model options, (c) small steps and the sine, (d) the rig's "
+            "sensors, and the linear margins.")
