@@ -4,6 +4,7 @@ and a map of the issue's targets per design."""
 from __future__ import annotations
 
 import math
+import textwrap
 
 import matplotlib.colors as mcolors
 import numpy as np
@@ -99,8 +100,8 @@ def worst_cases(fs, runs, head, cfg, label, color, spread_spec, n_worst):
     for b in (1e-3, 1e-4, 5e-5):
         axs[0].axhline(b * 1e3, color="k", lw=0.6, ls="--")
     axs[0].set(ylabel="|e| = |r - y| [mm]", ylim=(1e-4, 300),
-               title="The worst draw of the spread of the best-ranked designs (the largest "
-                     "abs(e) after each edge's band delay)\nbands 1, 0.1, 0.05 mm dashed")
+               title="The worst draw of the spread of the best-ranked designs\n(the largest "
+                     "abs(e) after each edge's band delay; bands 1, 0.1, 0.05 mm dashed)")
     axs[1].set(ylabel="valve command u [V]", xlabel="time [s]")
     plotting.legend_outside(fig, axs[0], ncol=1)
     fs.save(fig, "worst_cases", "The worst draw of the spread for each of the "
@@ -119,27 +120,35 @@ def _limit_runs(judged, cfg):
     return out
 
 
+def _window(res):
+    """The limit-cycle window [s]: the last LIMIT_WINDOW s of the run, from 1.5 s after its
+    last edge at the earliest."""
+    edges = wb.metrics.find_edges(res.r)
+    last = float(res.t[edges[-1]]) if edges.size else 0.0
+    return max(float(res.t[-1]) - LIMIT_WINDOW, last + 1.5), float(res.t[-1])
+
+
 def limit_cycles(fs, judged, cfg, label, color):
-    """The last seconds of the pulse on the Stribeck and F_stop friction laws: the hunting
-    (or its absence) of every design."""
-    runs = _limit_runs(judged, cfg)
+    """The end of the pulse on the Stribeck and F_stop friction laws: the hunting (or its
+    absence) of every design."""
     opts = [o for o in LIMIT_OPTIONS if o in cfg["options"]]
     if not opts:
         return
+    runs = _limit_runs(judged, cfg)
     fig, axs = plt.subplots(len(opts), 1, sharex=True, figsize=SIZES["tall"], squeeze=False)
-    t1 = cfg["t_end"]
     for ax, opt in zip(axs[:, 0], opts):
         for n in judged:
             res = runs[(opt, n)]
-            sel = res.t >= t1 - LIMIT_WINDOW
+            t0, t1 = _window(res)
+            sel = res.t >= t0
             ax.plot(res.t[sel], res.e[sel] * 1e3, color=color(n), ls=_dashed(n), lw=0.9,
                     label=label(n))
         for b in (-5e-5, 5e-5):
             ax.axhline(b * 1e3, color="k", lw=0.6, ls="--")
-        ax.set(ylabel="e = r - y [mm]", yscale="symlog",
-               title=f"{opt} friction, nominal rig: the last {LIMIT_WINDOW:g} s of the pulse "
-                     "(symmetric log axis, linear within 0.01 mm; 0.05 mm dashed)")
         ax.set_yscale("symlog", linthresh=1e-2)
+        ax.set(ylabel="e = r - y [mm]",
+               title=f"{opt} friction, nominal rig: the end of the pulse\n(symmetric log axis, "
+                     "linear within 0.01 mm; 0.05 mm dashed)")
     axs[-1, 0].set_xlabel("time [s]")
     plotting.legend_outside(fig, axs[0, 0], ncol=3)
     fs.save(fig, "limit_cycle", "Limit cycles on the velocity-weakening friction laws "
@@ -148,23 +157,26 @@ def limit_cycles(fs, judged, cfg, label, color):
 
 
 def goal_map(fs, judged, label):
-    """Designs x the issue's targets: met, missed, or not applicable."""
+    """Designs x the issue's targets: met, missed, or not applicable, with what was measured."""
     names = list(judged)
     goals = list(next(iter(judged.values()))["goals"])
     val = np.array([[np.nan if judged[n]["goals"][g] is None else float(judged[n]["goals"][g])
                      for g in goals] for n in names])
-    fig, ax = plt.subplots(figsize=SIZES["wide"])
+    fig, ax = plt.subplots(figsize=(SIZES["wide"][0] + 3.0, 1.6 + 0.62 * len(names)))
     cmap = mcolors.ListedColormap([PALETTE[3], PALETTE[2]])
     ax.imshow(np.ma.masked_invalid(val), cmap=cmap, vmin=0, vmax=1, aspect="auto")
-    for i in range(len(names)):
-        for j in range(len(goals)):
+    ax.grid(False)
+    for i, n in enumerate(names):
+        for j, g in enumerate(goals):
             v = val[i, j]
-            ax.text(j, i, "n/a" if np.isnan(v) else "met" if v else "missed", ha="center",
-                    va="center", fontsize="small", color="k" if np.isnan(v) else "w")
-    ax.set_xticks(range(len(goals)), [g.replace(": ", ":\n", 1) for g in goals],
-                  fontsize="x-small")
+            text = judged[n]["measured"][g].replace(" (", "\n(")
+            ax.text(j, i, text, ha="center", va="center", fontsize="x-small",
+                    color="k" if np.isnan(v) else "w")
+    ax.set_xticks(range(len(goals)), [textwrap.fill(g, 18) for g in goals], fontsize="x-small")
+    ax.xaxis.tick_top()
     ax.set_yticks(range(len(names)), [label(n) for n in names], fontsize="small")
-    ax.set_title("The issue's targets per design (n/a: no linear analysis of the design)")
-    fs.save(fig, "targets_map", "Which of the issue's targets each design meets: (a) the "
-            "spread, (b) the model options, (c) small steps and the sine, (d) the rig's "
-            "sensors, and the linear margins.")
+    ax.set_title("The issue's targets per design: green met, vermillion missed, white no linear "
+                 "analysis; in each cell what was measured", fontsize="medium")
+    fs.save(fig, "targets_map", "Which of the issue's targets each design meets, and what was "
+            "measured: (a) the spread, (b) the model options, (c) small steps and the sine, "
+            "(d) the rig's sensors, and the linear margins.")

@@ -43,6 +43,7 @@ from workbench.controllers import registry
 from workbench.design import robust
 from workbench.design.targets import RELATIVE_TARGETS, ensemble_columns
 from workbench.ensemble import Cases, Outputs
+from workbench.linear.loop import gm_cell
 
 from . import _robust_figs as figs
 from ._common import md_table, require
@@ -259,7 +260,18 @@ def judge(res: dict, margins) -> dict:
         "d: 0.1 mm from 1 s, rig sensors": d["passed"] == d["of"],
         "margins GM >= 6 dB, PM >= 45 deg": None if margins is None else bool(margins.meets()),
     }
+    worst_b = max(b, key=lambda c: b[c]["after_1s_m"]) if b else None
+    measured = [_pc(a["relative"]["share"]) + " %", _pc(a["fine"]["share"]) + " %",
+                "worst " + _mm(a["end_error_worst_m"]) + " mm",
+                "n/a" if worst_b is None else f"worst {_mm(b[worst_b]['after_1s_m'])} mm "
+                                              f"({worst_b})",
+                f"{int(st_ok.sum())} of {len(st)}",
+                f"worst {_mm(max(sine.values()))} mm",
+                f"worst {_mm(d['after_1s_worst_m'])} mm",
+                "n/a" if margins is None else
+                f"GM {min(abs(g) for g in margins.gm_db):.1f} dB, PM {min(margins.pm):.1f} deg"]
     return dict(a=a, b=b, c_steps=c_steps, sine=sine, d=d, goals=goals,
+                measured=dict(zip(goals, measured)),
                 margins=None if margins is None else dict(
                     gm_db=list(margins.gm_db), pm_deg=list(margins.pm), meets=margins.meets()))
 
@@ -370,7 +382,7 @@ def tables(judged: dict) -> dict:
                                       for g, v in j["goals"].items()}))
         md.append([label(n)] + ["n/a" if v is None else "yes" if v else "NO"
                                 for v in j["goals"].values()]
-                  + ["n/a" if m is None else "/".join(f"{g:.1f}" for g in m["gm_db"]),
+                  + ["n/a" if m is None else "/".join(gm_cell(g) for g in m["gm_db"]),
                      "n/a" if m is None else "/".join(f"{p:.1f}" for p in m["pm_deg"])])
     out["goals"] = (rows, md_table(["design"] + goal_names + ["GM at -90/0/+90 mm [dB]",
                                                               "PM [deg]"], md))
@@ -511,7 +523,7 @@ def _prose(judged, head, cfg) -> str:
     m = judged[best]["margins"]
     if m is not None:
         lines[-1] += (f" Its frozen-gain margins at -90/0/+90 mm: GM "
-                      f"{'/'.join(f'{g:.1f}' for g in m['gm_db'])} dB, PM "
+                      f"{'/'.join(gm_cell(g) for g in m['gm_db'])} dB, PM "
                       f"{'/'.join(f'{p:.1f}' for p in m['pm_deg'])} deg.")
     lines += ["", "Ranking (the most targets met, then the share meeting the relative ones): "
               + ", ".join(f"{label(n)} ({sum(1 for v in judged[n]['goals'].values() if v)})"

@@ -266,3 +266,78 @@ def test_model_set_builds_deterministically_without_layout_warnings(tmp_path):
         assert len(s["figures"]) == 6
         outs.append({p.name: p.read_bytes() for p in fs.dir.iterdir()})
     assert outs[0] == outs[1]
+
+
+# ------------------------------------------------------------------ the robust set
+def test_robust_share_interval_is_scipys_percentile_bootstrap():
+    """analysis.robust.share_interval: a constant sample has the interval of its value; a mixed
+    one is scipy's percentile bootstrap around its share, inside [0, 1]."""
+    from analysis.robust import share_interval
+    assert share_interval([True] * 5) == (1.0, 1.0, 1.0)
+    assert share_interval([False, False]) == (0.0, 0.0, 0.0)
+    share, lo, hi = share_interval([True] * 90 + [False] * 10)
+    assert share == pytest.approx(0.9, abs=1e-12)         # exact: 90 of 100
+    # the binomial standard error is 0.03: a 95 % interval is about +/-0.06 wide (0.04-0.08
+    # allows for the resampling's own spread at 2000 resamples)
+    assert 0.0 <= lo < share < hi <= 1.0
+    assert 0.04 < share - lo < 0.08 and 0.04 < hi - share < 0.08
+
+
+def test_robust_small_steps_go_towards_mid_stroke():
+    from analysis.robust import STEP_T0, small_step
+    import numpy as np
+    t = np.array([0.0, STEP_T0])
+    assert small_step(2e-3, 0.04)(t).tolist() == pytest.approx([0.04, 0.038], abs=1e-15)
+    assert small_step(2e-3, -0.04)(t).tolist() == pytest.approx([-0.04, -0.038], abs=1e-15)
+    assert small_step(1e-4)(t).tolist() == pytest.approx([0.0, 1e-4], abs=1e-15)
+
+
+@pytest.mark.slow
+def test_robust_small_build_tables_agree_with_direct_simulations(tmp_path):
+    """The robust set built small (two designs, four draws of a 14 s pulse, one option, one
+    step, one noise seed): every table and figure is written, and the spread table's shares
+    are the shares of direct simulations of the draws (wb.simulate and
+    wb.design.relative_targets, not the ensemble)."""
+    import csv
+
+    import numpy as np
+
+    import workbench as wb
+    from analysis import robust
+    from analysis._robust_figs import rerun
+    mod = load("robust")
+    fs = FigureSet("robust", mod.TITLE, root=tmp_path)
+    cfg = dict(designs=("lqr", "cascade-adaptive"), n=4, t_end=14.0, options=("stribeck",),
+               steps=(5e-4,), starts=(0.04,), n_sensor=1)
+    mod.build(fs, cfg)
+    s = fs.finish()
+    files = {p.name for p in fs.dir.iterdir()}
+    for name in ("table_a.csv", "table_b.csv", "table_c_steps.csv", "table_c_sine.csv",
+                 "table_d.csv", "table_goals.csv", "robust.json", "README.md",
+                 "spread_lqr.csv", "spread_cascade-adaptive.csv"):
+        assert name in files, name
+    assert {Path(f["file"]).name for f in s["figures"]} == {
+        "shares.png", "worst_cases.png", "limit_cycle.png", "targets_map.png"}
+    out = json.loads((fs.dir / "robust.json").read_text())
+    assert out["headline"]["design"] in cfg["designs"]
+    assert set(out["designs"]) == set(cfg["designs"])
+    rows = {r["design"]: r for r in csv.DictReader(
+        line for line in (fs.dir / "table_a.csv").read_text().splitlines()
+        if not line.startswith("#"))}
+    for name in cfg["designs"]:
+        spec = robust.spread_spec(name, cfg["n"], cfg["t_end"])
+        direct = [wb.design.relative_targets(rerun(spec, i))["ok"] for i in range(cfg["n"])]
+        assert float(rows[name]["relative_share"]) == pytest.approx(np.mean(direct), abs=1e-12)
+        assert out["designs"][name]["a"]["relative"]["share"] == pytest.approx(
+            np.mean(direct), abs=1e-12)
+    assert "## Headline" in (fs.dir / "README.md").read_text()
+
+
+def test_readme_recommendation_follows_the_robust_set():
+    """The README's "Designing for the rig you have" quotes the robust set's headline: the
+    design and each number as figures/robust/robust.json writes it."""
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## Designing for the rig you have", 1)[1].split("\n## ", 1)[0]
+    quoted = json.loads((FIGURES / "robust" / "robust.json").read_text())["readme"]
+    missing = {k: v for k, v in quoted.items() if str(v) not in section}
+    assert not missing, missing
