@@ -49,7 +49,8 @@ from . import _robust_figs as figs
 from ._common import md_table, require
 from .ensembles import COLORS as ENS_COLORS, CONTROLLERS as ENS_CONTROLLERS, meets_targets
 
-__all__ = ["TITLE", "DESIGNS", "GOALS", "build", "pulse_columns", "step_columns", "small_step",
+__all__ = ["TITLE", "DESIGNS", "GOALS", "build", "run_all", "write", "headline", "tables",
+           "readme_numbers", "failure_drivers", "spread_spec", "label", "color", "pulse_columns", "step_columns", "small_step",
            "share_interval", "judge", "QUICK"]
 
 TITLE = ("Robust positioning: every design across the spread, the model options, small steps, "
@@ -208,6 +209,29 @@ def _flags_a(df) -> dict:
             "end": ok & (df["end_error_max_m"] <= GOALS["end_error"])}
 
 
+#: The model options whose friction law is velocity-weakening (a breakaway above sliding).
+_WEAKENING = ("stribeck", "zeroband_stop", "lugre", "all")
+#: The drawn columns of the spread's frame, and how the prose names them.
+_DRAWN = dict(Fsfmax="static friction Fsfmax [N]", beta="viscous slope beta [N s/m]",
+              Fdf_per_Fsfmax="Coulomb ratio Fdf/Fsfmax [-]", mass="mass [kg]",
+              Ps="supply Ps [Pa abs]", C="discharge coefficient C")
+
+
+def failure_drivers(df, flags) -> dict:
+    """Per drawn parameter, the share of the draws failing (not `flags`) in its lowest and
+    highest quarter of the draws: where in the spread a design's misses are."""
+    fail = ~np.asarray(flags, dtype=bool)
+    out = {}
+    for col in _DRAWN:
+        if col not in df.columns or len(df) < 4:
+            continue
+        x = df[col].to_numpy(dtype=float)
+        lo, hi = np.quantile(x, [0.25, 0.75])
+        out[col] = dict(low=float(fail[x <= lo].mean()), high=float(fail[x >= hi].mean()),
+                        q1=float(lo), q3=float(hi))
+    return out
+
+
 def _worst(series) -> float:
     v = series.to_numpy(dtype=float)
     return float(np.max(np.where(np.isnan(v), math.inf, v))) if v.size else math.nan
@@ -231,6 +255,7 @@ def judge(res: dict, margins) -> dict:
     rel_parts = {k: float(((sp["status"] == "ok") & (sp[f"rel_{k}_ok"] == 1.0)).mean())
                  for k in ("rise", "band", "overshoot", "endstop")}
     a["relative_parts"] = rel_parts
+    a["drivers"] = failure_drivers(sp, _flags_a(sp)["relative"])
     op = res["options"]
     b = {c: dict(after_1s_m=float(r["after_1s_m"]), settle_s=float(r["settling_50um_max_s"]),
                  ok=bool(r["status"] == "ok" and r["settling_50um_max_s"] <= GOALS["within"]),
@@ -294,8 +319,10 @@ def headline(judged: dict) -> dict:
     ranked = sorted(judged, key=score, reverse=True)
     best = ranked[0]
     a = judged[best]["a"]
-    fastest = min(judged, key=lambda n: judged[n]["a"]["rise_median_s"])
-    calmest = min(judged, key=lambda n: judged[n]["a"]["tv_median_V"])
+    def finite(x):
+        return x if math.isfinite(x) else math.inf
+    fastest = min(judged, key=lambda n: finite(judged[n]["a"]["rise_median_s"]))
+    calmest = min(judged, key=lambda n: finite(judged[n]["a"]["tv_median_V"]))
     return dict(design=best, label=label(best), ranked=ranked,
                 goals_met=score(best)[0], goals=judged[best]["goals"],
                 missed=[k for k, v in judged[best]["goals"].items() if v is False],
@@ -404,19 +431,31 @@ def build(fs, cfg: dict | None = None) -> None:
     starts, n_sensor) for a smaller build (the tests')."""
     cfg = _cfg(fs, cfg)
     t0 = time.perf_counter()
-    runs, judged, times = {}, {}, {}
+    runs = run_all(cfg)
+    write(fs, runs, cfg)
+    print(f"robust: built in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+
+
+def run_all(cfg: dict) -> dict:
+    """Every run of the set: design -> its frames (spread, options, steps, sine, sensors)."""
+    runs = {}
     for name in cfg["designs"]:
         t1 = time.perf_counter()
         runs[name] = _run_design(name, cfg)
-        judged[name] = judge(runs[name], _margins(name))
-        times[name] = time.perf_counter() - t1
-        print(f"robust: {name} in {times[name]:.1f} s", file=sys.stderr, flush=True)
+        print(f"robust: {name} in {time.perf_counter() - t1:.1f} s", file=sys.stderr,
+              flush=True)
+    return runs
+
+
+def write(fs, runs: dict, cfg: dict) -> None:
+    """The tables, figures, prose and numbers of the set from its runs (:func:`run_all`)."""
+    judged = {name: judge(r, _margins(name)) for name, r in runs.items()}
     head = headline(judged)
     tabs = tables(judged)
     for key, (rows, _) in tabs.items():
         fs.rows_csv(f"table_{key}.csv", rows, header=_CSV_HEADERS[key])
-    keep = ["run", "C", "Fsfmax", "beta", "Fdf", "mass", "Ps", "status", "iae_m_s",
-            "rise_time_max_s", "overshoot_max_m", "endstop_time_s", "u_tv_V",
+    keep = ["run", "C", "Fsfmax", "beta", "Fdf_per_Fsfmax", "Fdf", "mass", "Ps", "status",
+            "iae_m_s", "rise_time_max_s", "overshoot_max_m", "endstop_time_s", "u_tv_V",
             "settling_100um_max_s", "settling_50um_max_s", "after_1s_m", "end_error_max_m",
             "rel_rise_ratio", "rel_within_s", "rel_max_abs_error_after_m", "valve_rise_s",
             "valve_arrival_s", "rel_ok"]
@@ -439,7 +478,6 @@ def build(fs, cfg: dict | None = None) -> None:
     fs.numbers = dict(design=head["design"], goals_met=head["goals_met"],
                       share_relative={n: j["a"]["relative"]["share"] for n, j in judged.items()},
                       share_absolute={n: j["a"]["absolute"]["share"] for n, j in judged.items()})
-    print(f"robust: built in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
 
 
 _CSV_HEADERS = dict(
@@ -463,18 +501,20 @@ _SECTION_TITLES = dict(
 
 
 def readme_numbers(judged: dict, head: dict) -> dict:
-    """The numbers the project README quotes, as it writes them (checked by a test)."""
+    """The phrases the project README quotes from the headline, as it writes them (a test
+    checks that the README holds each)."""
     best = judged[head["design"]]
-    out = {"design": head["label"],
-           "relative_share": _pc(best["a"]["relative"]["share"]),
-           "relative_lo": _pc(best["a"]["relative"]["lo"]),
-           "relative_hi": _pc(best["a"]["relative"]["hi"]),
-           "fine_share": _pc(best["a"]["fine"]["share"]),
-           "absolute_share": _pc(best["a"]["absolute"]["share"]),
-           "goals_met": f"{head['goals_met']} of {len(best['goals'])}",
-           "rise_median": _s(best["a"]["rise_median_s"]),
-           "tv_median": f"{best['a']['tv_median_V']:.0f}"}
-    return out
+    a = best["a"]
+    return {"design": head["label"],
+            "goals": f"{head['goals_met']} of the issue's {len(best['goals'])} targets",
+            "relative": f"{_pc(a['relative']['share'])} % of the {a['draws']} draws (95 % "
+                        f"interval {_pc(a['relative']['lo'])}-{_pc(a['relative']['hi'])} %)",
+            "absolute": f"{_pc(a['absolute']['share'])} %",
+            "fine": f"{_pc(a['fine']['share'])} %",
+            "rise": f"{_s(a['rise_median_s'])} s",
+            "rise_ratio": f"{a['rise_ratio_median']:.3f}",
+            "tv": f"{a['tv_median_V']:.0f} V",
+            "missed": "; ".join(head["missed"]) if head["missed"] else "none"}
 
 
 def _findings(judged, head, cfg):
@@ -540,14 +580,23 @@ def _why(judged, head) -> str:
     parts = j["a"]["relative_parts"]
     weakest = min(parts, key=parts.get)
     out = [f"Of the relative targets the {label(best)} misses most often the "
-           f"{weakest} target ({_pc(parts[weakest])} % of the draws meet it)."]
+           f"{weakest} target ({_pc(parts[weakest])} % of the draws meet it)."
+           if parts[weakest] < 1.0 else ""]
+    drv = j["a"]["drivers"]
+    if drv and j["a"]["relative"]["share"] < 1.0:
+        k = max(drv, key=lambda c: abs(drv[c]["high"] - drv[c]["low"]))
+        out.append(f"Its misses concentrate along {_DRAWN[k]}: {_pc(drv[k]['low'])} % of the "
+                   f"draws in its lowest quarter (<= {drv[k]['q1']:.4g}) fail the relative "
+                   f"targets, {_pc(drv[k]['high'])} % in its highest (>= {drv[k]['q3']:.4g}).")
     bad = {c: v for c, v in j["b"].items() if not v["ok"]}
     if bad:
         out.append("On the model options it does not hold 0.05 mm from 1 s on "
                    + ", ".join(f"{c} (worst abs(e) {_mm(v['after_1s_m'])} mm)"
-                               for c, v in bad.items())
-                   + ": the velocity-weakening friction laws (Stribeck, F_stop) make the "
-                     "stuck slider break away at a higher force than it slides at, so each "
-                     "correction overshoots by the drop and the loop hunts in a stick-slip "
-                     "limit cycle (the figure `limit_cycle`).")
-    return " ".join(out)
+                               for c, v in bad.items()) + ".")
+        weak = [c for c in bad if c in _WEAKENING]
+        if weak:
+            out.append(f"On {', '.join(weak)} the friction is velocity-weakening: a stuck "
+                       "slider breaks away at a higher force than it slides at, so a correction "
+                       "that breaks it free overshoots by the drop and the loop hunts in a "
+                       "stick-slip limit cycle (the figure `limit_cycle`).")
+    return " ".join(o for o in out if o)
