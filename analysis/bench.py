@@ -514,12 +514,15 @@ def build(fs) -> None:
     """The figure-set entry: measure, print, and write figures/bench/bench.json."""
     from ._bench_batch import before_after, cold_compile, per_substep
     from ._bench_export import measure_export
+    from ._bench_large import dask_large, robust_tune
     if fs.quick:          # checks the build, not the speed: a fraction of the runs
         res = measure(repeat_fast=1, t_end=2.0)
         res["models"] = model_variants(repeat=1, t_end=2.0, first_repeat=1, first_all=False)
         res["scaling"] = scaling(sizes=(4,))     # every engine, few runs
         res["export"] = measure_export(t_end=2.0, repeat=1)
         res["batch"] = dict(before_after=before_after(n=8), per_substep=per_substep(1))
+        res["large"] = dict(robust_tune=robust_tune(n_rigs=2, t_end=2.0),
+                            dask=dask_large(n=200, t_end=0.5))
     else:
         res = measure()
         res["models"] = model_variants()
@@ -527,6 +530,7 @@ def build(fs) -> None:
         res["export"] = measure_export()
         res["batch"] = dict(before_after=before_after(), per_substep=per_substep(),
                             cold_compile=cold_compile())
+        res["large"] = dict(robust_tune=robust_tune(), dask=dask_large())
     write(fs, res)
 
 
@@ -615,6 +619,20 @@ def write(fs, res) -> None:
             "The loop's cost per substep is the slope between 1 and 3 substeps, so it "
             "leaves out what a sample costs once (the controller, the sensors, the "
             "metrics); the C loop runs the same generated equations in open loop.")
+    lg = res.get("large")        # (a stored bench.json from before the section has none)
+    if lg is not None:
+        from ._bench_large import large_report
+        fs.numbers["robust_tune_projected_min"] = round(lg["robust_tune"]["projected_s"] / 60, 1)
+        fs.numbers["dask_large_runs_per_s"] = round(lg["dask"]["runs_per_s"], 1)
+        fs.sections.append(
+            "## Large work: robust tuning and 10^5 runs on Dask\n\n```\n" + large_report(lg)
+            + "\n```\n\nThe robust tune measures the initial population and one generation "
+            "of the differential evolution and projects the rest at the measured time per "
+            "generation (candidates that miss the margin constraint are rejected before "
+            "they run, so a generation's cost depends on where the search is). The 10^5 runs "
+            "are short (a 2 s step) so that the measurement fits in a build; the projection "
+            "to the 40 s pulse adds the compiled loop's time of that run (measured above) to "
+            "the per-run Python share, which does not grow with the run's length.")
     _fig_scaling(fs, sc)
     fs.numbers["scaling_speedup_1000"] = {r["engine"]: round(r["speedup"], 2)
                                           for r in sc["rows"] if r["n"] == max(SIZES)}
@@ -652,13 +670,21 @@ if __name__ == "__main__":  # pragma: no cover
     ap.add_argument("--scaling-one", nargs=2, metavar=("ENGINE", "N"),
                     help="one scaling measurement in this process; prints JSON")
     ap.add_argument("--scaling-only", action="store_true", help="only the scaling section")
+    ap.add_argument("--large-only", action="store_true",
+                    help="measure only the large-work section (robust tune, 10^5 runs on "
+                         "Dask) into the stored bench.json and redraw figures/bench")
     ap.add_argument("--rewrite", action="store_true",
                     help="redraw figures/bench from its stored bench.json (no measuring)")
     a = ap.parse_args()
-    if a.rewrite:
+    if a.rewrite or a.large_only:
         from ._common import FIGURES, FigureSet
         fs = FigureSet("bench", TITLE)
-        write(fs, json.loads((FIGURES / "bench" / "bench.json").read_text()))
+        stored = json.loads((FIGURES / "bench" / "bench.json").read_text())
+        if a.large_only:
+            from ._bench_large import dask_large, large_report, robust_tune
+            stored["large"] = dict(robust_tune=robust_tune(), dask=dask_large())
+            print(large_report(stored["large"]))
+        write(fs, stored)
         fs.json("index", fs.finish())
         sys.exit(0)
     if a.scaling_one:
