@@ -209,6 +209,15 @@ def measure_export(t_end: float = 40.0, repeat: int = 5) -> dict:
                 targets=dict(step_ns=STEP_TARGET_NS, fmu_ratio=FMU_RATIO_TARGET))
 
 
+def _names(ex) -> list:
+    """The measured controllers in the registry's order (a stored bench.json has its keys
+    sorted), names the registry no longer has last."""
+    from workbench.controllers.registry import NAMES
+    order = list(NAMES)
+    return sorted(ex["controllers"], key=lambda n: (order.index(n) if n in order
+                                                    else len(order), n))
+
+
 def export_report(ex) -> str:
     """The section's text: the table of every controller, the FMU's lines."""
     if "skipped" in ex:
@@ -217,7 +226,8 @@ def export_report(ex) -> str:
              "more)", "",
              "| controller | type | max \\|u_C - u_wb\\| [V] | closed loop max \\|y_C - y_wb\\| "
              "[m] | C step [ns] |", "|---|---|---|---|---|"]
-    for name, r in ex["controllers"].items():
+    for name in _names(ex):
+        r = ex["controllers"][name]
         lines.append(f"| {name} | {r['type']} | {r['du_max']:.3g} | {r['dy_closed_max']:.3g} | "
                      f"{r['step_ns']:.0f} |")
     f, t = ex["fmu"], ex["targets"]
@@ -242,7 +252,7 @@ def fig_export(fs, ex) -> None:
     from workbench.plotting import PALETTE, SIZES as FIG_SIZES
 
     from ._common import plt
-    names = list(ex["controllers"])
+    names = _names(ex)
     vals = [ex["controllers"][n]["step_ns"] for n in names]
     fig, ax = plt.subplots(figsize=FIG_SIZES["single"])
     ys = np.arange(len(names))
@@ -253,7 +263,7 @@ def fig_export(fs, ex) -> None:
     ax.set_yticks(ys, names)
     ax.invert_yaxis()
     ax.set_xlabel("exported C step, median time per call [ns] (log scale)")
-    ax.legend(loc="lower right")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), frameon=False)  # below: no point hidden
     f = ex["fmu"]
     ax.set_title(f"{ex['run']}\nFMU step {f['fmu_step_us']:.2f} us = "
                  f"{f['ratio_fmu_over_loop']:.2f}x the compiled loop per sample",
