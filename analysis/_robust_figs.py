@@ -1,6 +1,6 @@
 """The figures of the robust study (``analysis/robust.py``): share-meeting bars with their
 intervals, the worst draws' traces, the limit cycles on the velocity-weakening friction laws,
-and a map of the issue's targets per design."""
+and a map of the robustness targets per design."""
 from __future__ import annotations
 
 import math
@@ -23,7 +23,7 @@ __all__ = ["shares", "worst_cases", "limit_cycles", "goal_map", "rerun", "LIMIT_
 #: The options whose limit cycles are zoomed, and the window [s] (the end of the run's last
 #: half period).
 LIMIT_OPTIONS = ("stribeck", "zeroband_stop")
-LIMIT_WINDOW = 4.0
+LIMIT_WINDOW = 1.0
 #: The share bars: the flag of robust.judge's (a) and how the legend says it.
 _BARS = (("absolute", "absolute targets (0.05 mm from 1 s, rise 0.4 s, ...)"),
          ("relative", "relative targets (against each draw's valve limit)"),
@@ -48,13 +48,16 @@ def shares(fs, judged, cfg, label, color):
         ax.barh(y + (1.5 - k) * h, v, h, color=PALETTE[[7, 0, 2, 1][k]], label=text,
                 xerr=np.array([v - lo, hi - v]), error_kw=dict(lw=0.8, capsize=1.5,
                                                                ecolor="k"))
+        for yy, vv in zip(y + (1.5 - k) * h, v):     # a zero bar is a measured 0, not a gap
+            if vv == 0.0:
+                ax.text(0.6, yy, "0 %", va="center", fontsize="xx-small")
     for goal, ls in ((95, "--"), (99, ":")):
         ax.axvline(goal, color="k", lw=0.8, ls=ls)
     ax.set_yticks(y, [label(n) for n in names])
     ax.set(xlim=(0, 100.5), xlabel="draws meeting the target [%]",
-           title=f"The spread, {cfg['n']} draws, {cfg['t_end']:g} s pulse: share meeting each "
-                 "target set\n(bars: 95 % bootstrap intervals; the issue's 95 % and 99 % "
-                 "dashed and dotted)")
+           title=f"Share of the {cfg['n']} draws meeting each target set ({cfg['t_end']:g} s "
+                 "pulse)\nwhiskers: 95 % bootstrap intervals; the 95 % and 99 % goals dashed "
+                 "and dotted")
     plotting.legend_outside(fig, ax, ncol=2)
     fs.save(fig, "shares", f"The spread ({cfg['n']} draws: friction 0.7-1.5 x, mass 0.3-1.5 kg, "
             "supply -20..+10 %, C +/-15 %): the share of the draws each design takes through "
@@ -129,35 +132,47 @@ def _window(res):
 
 
 def limit_cycles(fs, judged, cfg, label, color):
-    """The end of the pulse on the Stribeck and F_stop friction laws: the hunting (or its
-    absence) of every design."""
+    """The end of the pulse on the Stribeck and F_stop friction laws, one panel per design and
+    law (small multiples: no design's hunting hides another's): the hunting, or its absence."""
     opts = [o for o in LIMIT_OPTIONS if o in cfg["options"]]
     if not opts:
         return
     runs = _limit_runs(judged, cfg)
-    fig, axs = plt.subplots(len(opts), 1, sharex=True, figsize=SIZES["tall"], squeeze=False)
-    for ax, opt in zip(axs[:, 0], opts):
-        for n in judged:
+    names = list(judged)
+    fig, axs = plt.subplots(len(names), len(opts), sharex=True, squeeze=False,
+                            figsize=(SIZES["wide"][0], 0.5 + 1.05 * len(names)))
+    for j, opt in enumerate(opts):
+        for i, n in enumerate(names):
+            ax = axs[i, j]
             res = runs[(opt, n)]
             t0, t1 = _window(res)
             sel = res.t >= t0
-            ax.plot(res.t[sel], res.e[sel] * 1e3, color=color(n), ls=_dashed(n), lw=0.9,
-                    label=label(n))
-        for b in (-5e-5, 5e-5):
-            ax.axhline(b * 1e3, color="k", lw=0.6, ls="--")
-        ax.set_yscale("symlog", linthresh=1e-2)
-        ax.set(ylabel="e = r - y [mm]",
-               title=f"{opt} friction, nominal rig: the end of the pulse\n(symmetric log axis, "
-                     "linear within 0.01 mm; 0.05 mm dashed)")
-    axs[-1, 0].set_xlabel("time [s]")
-    plotting.legend_outside(fig, axs[0, 0], ncol=3)
+            e = res.e[sel] * 1e3
+            ax.axhspan(-5e-2, 5e-2, color=PALETTE[2], alpha=0.25, lw=0,
+                       label="+/-0.05 mm band")
+            ax.plot(res.t[sel] - t1, e, color=color(n), ls=_dashed(n), lw=0.9)
+            peak = float(np.max(np.abs(e))) if e.size else math.nan
+            lim = max(0.1, 1.15 * peak) if math.isfinite(peak) else 1.0
+            ax.set_ylim(-lim, lim)
+            ax.text(0.01, 0.95, f"{label(n)}: max abs(e) {peak:.3g} mm", transform=ax.transAxes,
+                    ha="left", va="top", fontsize="x-small",
+                    bbox=dict(fc="w", ec="none", alpha=0.8, pad=1))
+            ax.tick_params(labelsize="x-small")
+            ax.set_ylabel("e [mm]", fontsize="x-small")
+            if i == 0:
+                ax.set_title(f"{opt} friction, nominal rig", fontsize="medium")
+        axs[-1, j].set_xlabel("time before the end of the pulse [s]")
+    fig.suptitle(f"Hunting at the end of the pulse: the last {LIMIT_WINDOW:g} s, every design "
+                 "on each velocity-weakening law\n(e = r - y; each panel its own scale)",
+                 fontsize="medium")
+    plotting.legend_outside(fig, axs[-1, 0], ncol=1)
     fs.save(fig, "limit_cycle", "Limit cycles on the velocity-weakening friction laws "
             f"({', '.join(opts)}): the error over the last {LIMIT_WINDOW:g} s of the pulse, "
-            "every design.")
+            "one panel per design (each with its own scale and its largest error).")
 
 
 def goal_map(fs, judged, label):
-    """Designs x the issue's targets: met, missed, or not applicable, with what was measured."""
+    """Designs x the robustness targets: met, missed, or not applicable, with what was measured."""
     names = list(judged)
     goals = list(next(iter(judged.values()))["goals"])
     val = np.array([[np.nan if judged[n]["goals"][g] is None else float(judged[n]["goals"][g])
@@ -175,8 +190,8 @@ def goal_map(fs, judged, label):
     ax.set_xticks(range(len(goals)), [textwrap.fill(g, 18) for g in goals], fontsize="x-small")
     ax.xaxis.tick_top()
     ax.set_yticks(range(len(names)), [label(n) for n in names], fontsize="small")
-    ax.set_title("The issue's targets per design: green met, vermillion missed, white no linear "
+    ax.set_title("The robustness targets per design: green met, vermillion missed, white no linear "
                  "analysis; in each cell what was measured", fontsize="medium")
-    fs.save(fig, "targets_map", "Which of the issue's targets each design meets, and what was "
+    fs.save(fig, "targets_map", "Which of the robustness targets each design meets, and what was "
             "measured: (a) the spread, (b) the model options, (c) small steps and the sine, "
             "(d) the rig's sensors, and the linear margins.")

@@ -1,4 +1,4 @@
-"""Robust positioning: every design on the rig a user has (issue 22, item 4).
+"""Robust positioning: every design on the rig a user has.
 
 Every design of :mod:`workbench.controllers.registry` that positions the slider (:data:`DESIGNS`:
 the paper's incremental PID, Table 4, and RBF-tuned PID, Table 5; the tuned positional PID,
@@ -8,7 +8,7 @@ preset (none knows the rig it runs), runs
 
 * **(a) the spread** (:func:`workbench.design.robust.spread`: friction 0.7-1.5 x nominal,
   mass 0.3-1.5 kg, supply -20..+10 % of its gauge pressure, C +/-15 %), the same draws for
-  every design, the 40 s pulse; scored against the absolute targets (the design issue's:
+  every design, the 40 s pulse; scored against the absolute targets (the design study's:
   :func:`analysis.ensembles.meets_targets`) and the relative ones
   (:data:`workbench.design.targets.RELATIVE_TARGETS`, each draw against its own valve limit),
   plus the share within 0.1 mm from 1 s after each edge and the worst end error (the error at
@@ -22,7 +22,7 @@ preset (none knows the rig it runs), runs
 * **(d) the rig-like sensors** (:meth:`workbench.Sensors.rig`: position, both chambers and the
   supply measured), nominal rig, :data:`N_SENSOR` noise seeds of the pulse.
 
-The issue's targets (:data:`GOALS`) are checked per design, the headline (the design to use,
+The robustness targets (:data:`GOALS`) are checked per design, the headline (the design to use,
 what it costs in rise time, command activity and margins) is computed from the runs, and a
 finding that stops holding raises (:func:`analysis._common.require`). Every ensemble runs on
 the threads engine with the batch path of :func:`workbench.run_ensemble`.
@@ -80,7 +80,7 @@ STEP_T0, STEP_T_END = 0.5, 3.0
 N_SENSOR, SENSOR_SEED = 8, 1
 #: Bootstrap resamples and seed of every interval.
 N_BOOT, BOOT_SEED = 2000, 7
-#: The issue's targets: (a) the relative targets on >= 95 % of the draws, within 0.1 mm from
+#: The robustness targets: (a) the relative targets on >= 95 % of the draws, within 0.1 mm from
 #: 1 s after each edge on >= 99 %, no half period ending more than 0.2 mm from target; (b)
 #: within 0.05 mm from 1 s after every edge on every option; (d) 0.1 mm with the rig's sensors;
 #: (c) every small step within 0.05 mm within 1 s, the sine within 1 mm; GM >= 6 dB and
@@ -238,7 +238,7 @@ def _worst(series) -> float:
 
 
 def judge(res: dict, margins) -> dict:
-    """The numbers of one design: its rows of (a)-(d) and the issue's targets it meets."""
+    """The numbers of one design: its rows of (a)-(d) and the robustness targets it meets."""
     sp = res["spread"]
     a = {k: dict(zip(("share", "lo", "hi"), share_interval(f.to_numpy())))
          for k, f in _flags_a(sp).items()}
@@ -294,7 +294,7 @@ def judge(res: dict, margins) -> dict:
                 f"worst {_mm(max(sine.values()))} mm",
                 f"worst {_mm(d['after_1s_worst_m'])} mm",
                 "n/a" if margins is None else
-                f"GM {min(abs(g) for g in margins.gm_db):.1f} dB, PM {min(margins.pm):.1f} deg"]
+                f"GM {gm_cell(min(margins.gm_db, key=abs))} dB, PM {min(margins.pm):.1f} deg"]
     return dict(a=a, b=b, c_steps=c_steps, sine=sine, d=d, goals=goals,
                 measured=dict(zip(goals, measured)),
                 margins=None if margins is None else dict(
@@ -309,7 +309,7 @@ def _margins(name: str):
 
 
 def headline(judged: dict) -> dict:
-    """The design to use: the one meeting the most of the issue's targets, ties broken by the
+    """The design to use: the one meeting the most of the robustness targets, ties broken by the
     share meeting the relative targets on (a), then by the share within 0.1 mm; and what it
     costs against the others (median worst-edge rise time, median command total variation)."""
     def score(n):
@@ -489,9 +489,9 @@ _CSV_HEADERS = dict(
     c_sine="(c) Table 6 sine: max abs(e) over the second period [m]",
     d="(d) rig sensors, nominal rig: seeds within 0.1 mm from 1 s, worst settling [s] and "
       "abs(e) of the true position from 1 s [m]",
-    goals="the issue's targets per design (n/a: no linear analysis)")
+    goals="the robustness targets per design (n/a: no linear analysis)")
 _SECTION_TITLES = dict(
-    goals="The issue's targets, per design",
+    goals="The robustness targets, per design",
     a="(a) The spread: shares meeting the targets",
     b="(b) Model options alone and all on, nominal rig: worst abs(e) from 1 s after each "
       "edge [mm] (**NO**: not within 0.05 mm from 1 s on)",
@@ -506,7 +506,7 @@ def readme_numbers(judged: dict, head: dict) -> dict:
     best = judged[head["design"]]
     a = best["a"]
     return {"design": head["label"],
-            "goals": f"{head['goals_met']} of the issue's {len(best['goals'])} targets",
+            "goals": f"{head['goals_met']} of the {len(best['goals'])} robustness targets",
             "relative": f"{_pc(a['relative']['share'])} % of the {a['draws']} draws (95 % "
                         f"interval {_pc(a['relative']['lo'])}-{_pc(a['relative']['hi'])} %)",
             "absolute": f"{_pc(a['absolute']['share'])} %",
@@ -521,7 +521,7 @@ def _findings(judged, head, cfg):
     best = head["design"]
     require("robust", head["goals_met"] >= max(
         sum(1 for v in j["goals"].values() if v) for j in judged.values()),
-        "the headline design meets the most of the issue's targets")
+        "the headline design meets the most of the robustness targets")
     if set(PAPER) <= set(judged) and cfg["n"] >= 100:
         require("robust", all(judged[p]["a"]["relative"]["share"]
                               <= judged[best]["a"]["relative"]["share"] for p in PAPER),
@@ -544,8 +544,8 @@ def _prose(judged, head, cfg) -> str:
         f"percentile bootstrap (scipy.stats.bootstrap, {N_BOOT} resamples). Threads engine, "
         "batch path.", "",
         "## Headline", "",
-        f"**Use the {head['label']}**: it meets {head['goals_met']} of the issue's "
-        f"{n_goals} targets, the most of any design. On the spread it meets the relative "
+        f"**Use the {head['label']}**: it meets {head['goals_met']} of the "
+        f"{n_goals} robustness targets (`GOALS`, the table below), the most of any design. On the spread it meets the relative "
         f"targets on {_ci(a['relative'])} % of the draws and the absolute ones on "
         f"{_ci(a['absolute'])} %; it is within 0.1 mm from 1 s after each edge on "
         f"{_ci(a['fine'])} %."]
