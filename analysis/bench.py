@@ -487,24 +487,45 @@ def scaling_report(sc) -> str:
     return "\n".join(lines)
 
 
+#: scaling.png: each engine a house-palette colour and a marker of its own (serial grey).
+ENGINE_STYLES = dict(serial=dict(color="#7F7F7F", marker="o"),
+                     threads=dict(color="#009E73", marker="s"),
+                     processes=dict(color="#0072B2", marker="^"),
+                     dask=dict(color="#E69F00", marker="D"))
+
+
+def _handles(axs):
+    hs, ls = [], []
+    for ax in axs:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in ls:
+                hs.append(h)
+                ls.append(lab)
+    return hs, ls
+
+
 def _fig_scaling(fs, sc):
+    from workbench.plotting import SIZES as FIG_SIZES
+
     from ._common import plt
-    fig, axs = plt.subplots(1, 2, figsize=(11, 4))
-    colors = dict(serial="tab:gray", threads="tab:green", processes="tab:blue", dask="tab:orange")
+    fig, axs = plt.subplots(1, 2, figsize=FIG_SIZES["wide"])
     for eng in ENGINES:
         rows = [r for r in sc["rows"] if r["engine"] == eng]
         n = [r["n"] for r in rows]
-        axs[0].plot(n, [r["runs_per_s"] for r in rows], "o-", color=colors[eng], label=eng)
-        axs[1].plot(n, [r["speedup"] for r in rows], "o-", color=colors[eng], label=eng)
+        axs[0].plot(n, [r["runs_per_s"] for r in rows], "-", label=eng, **ENGINE_STYLES[eng])
+        axs[1].plot(n, [r["speedup"] for r in rows], "-", **ENGINE_STYLES[eng])
     for ax in axs:
         ax.set_xscale("log")
         ax.set_xlabel("ensemble size [runs]")
-        ax.legend(fontsize="small")
     axs[0].set_ylabel("throughput [runs/s]")
     axs[1].set_ylabel("speed-up over serial [-]")
-    axs[1].axhline(2.0, color="k", lw=0.8, ls=":")
-    axs[0].set_title("40 s pulse runs, metrics only, 2 cores")
-    axs[1].set_title(f"load average {sc['load_before']:.1f} at the start")
+    axs[1].axhline(2.0, color="k", lw=0.8, ls=":", label="2x: both cores busy")
+    axs[0].set_title("throughput")
+    axs[1].set_title("speed-up over the serial loop")
+    fig.legend(*_handles(axs), loc="outside lower center", ncol=5)
+    fig.suptitle("Ensembles of 40 s pulse runs (metrics only) on the 2-core build machine: "
+                 "threads, worker processes and Dask\n(medians of one build; load average "
+                 f"{sc['load_before']:.1f} at the start)")
     fs.save(fig, "scaling", "Ensemble throughput and speed-up over serial on this 2-core "
                             "machine: threads, worker processes and a Dask LocalCluster of 2 "
                             "workers (medians of one build; the machine is shared)")
@@ -552,18 +573,24 @@ def write(fs, res) -> None:
         ax.plot([v], [y], "o", ms=10, color=c)
     ax.set_yticks(ys, labels)
     ax.set_xscale("log")
-    ax.invert_yaxis()
+    ax.set_ylim(len(vals) - 0.5, -0.5)        # top to bottom, room for two-line labels
     ratios = [1.0, res["ratio_b_over_a"], res["ratio_c_over_a"]]
-    for y, v, ratio in zip(ys, vals, ratios):
-        ax.annotate(f"{v:.3g} s" + ("" if ratio == 1.0 else f"  ({ratio:.0f}x (a))"), (v, y),
-                    xytext=(10, 0), textcoords="offset points", va="center")
+    d = res["max_abs_dy_m"]
+    diffs = [None, d["a_vs_b"], d["a_vs_c"]]
+    for y, v, ratio, dy in zip(ys, vals, ratios, diffs):
+        text = f"{v:.3g} s" + ("" if ratio == 1.0 else f"  ({ratio:.0f}x (a))")
+        if dy is not None:
+            text += f"\nmax |y - y(a)| = {dy:.1e} m"
+        right = dy is None             # the slow ones labelled on their left: room there
+        ax.annotate(text, (v, y), xytext=(10 if right else -12, 0), textcoords="offset points",
+                    va="center", ha="left" if right else "right")
     ax.set_xlim(min(vals) / 3, max(vals) * 30)
     ax.set_xlabel("wall time, median [s] (log scale)")
     top = ax.secondary_xaxis("top", functions=(lambda x: x / vals[0], lambda r: r * vals[0]))
     top.set_xlabel("time relative to (a) [-]")
-    d = res["max_abs_dy_m"]
-    ax.set_title(f"{res['run']}\nwall time of one run; max |y| difference\n"
-                 f"a-b {d['a_vs_b']:.1e} m, a-c {d['a_vs_c']:.1e} m", fontsize="medium")
+    # the run in the figure's title, the differences beside their points (the axes title
+    # held four lines)
+    fig.suptitle(f"Wall time of one run, three ways: {res['run']}", fontsize="medium")
     fs.save(fig, "bench", "Wall time of the 40 s pulse run, three ways (medians; this build's "
                           "machine load)")
     fs.numbers.update({"ratio_b_over_a": round(res["ratio_b_over_a"], 1),
