@@ -321,52 +321,77 @@ def _modes_table(lins):
                rows)
 
 
+def _pole_marker(key):
+    """Scatter keywords of a model's poles: open markers, the base large and grey underneath,
+    "all on" a small filled black star on top (it shares its poles with spool, lines and
+    LuGre: the star sits inside their open markers instead of covering them)."""
+    col, _ = STYLES[key]
+    if key == "all":
+        return dict(marker="*", s=45, color=col, linewidths=0, zorder=5)
+    return dict(marker=MARKERS[key], s=150 if key == "base" else 75, facecolors="none",
+                edgecolors=col, linewidths=1.4, zorder=3 if key == "base" else 4)
+
+
 def _fig_poles(fs, lins, p):
-    fig, axs = plt.subplots(1, 2, figsize=SIZES["wide"], width_ratios=(3, 2))
+    fig, axs = plt.subplots(1, 3, figsize=SIZES["wide"], width_ratios=(4, 3, 3))
     keys = list(lins)
     for i, key in enumerate(keys):
-        col, _ = STYLES[key]
-        poles = np.concatenate([np.asarray(m.poles) for m in lins[key]["modes"]])
-        size = 130 if key == "base" else 60
-        axs[0].scatter(poles.real, poles.imag, marker=MARKERS[key], s=size, facecolors="none",
-                       edgecolors=col, linewidths=1.3, label=LABELS[key], zorder=3)
-        real = np.array([m.omega_n for m in lins[key]["modes"]
-                         if not m.is_pair and m.kind != "integrator"])
-        axs[1].scatter(real, np.full(real.size, i), marker=MARKERS[key], s=size,
-                       facecolors="none", edgecolors=col, linewidths=1.3, zorder=3)
+        modes = lins[key]["modes"]
+        # upper half plane: the pairs other than the pneumatic one (that one is drawn per
+        # model in the middle panel: nine models put it within 1 rad/s of each other)
+        pairs = np.array([z for m in modes if m.is_pair and m.kind != "pneumatic"
+                          for z in m.poles if z.imag > 0])
+        if pairs.size:
+            axs[0].scatter(pairs.real, pairs.imag, label=LABELS[key], **_pole_marker(key))
+        else:
+            axs[0].scatter([], [], label=LABELS[key], **_pole_marker(key))
+        pn = [m for m in modes if m.kind == "pneumatic"]
+        if pn:
+            axs[1].scatter([pn[0].omega_n], [i], **_pole_marker(key))
+        else:
+            axs[1].text(0.5, i, "none (slider on the bristles)", ha="center", va="center",
+                        fontsize="small", transform=axs[1].get_yaxis_transform())
+        real = np.array([m.omega_n for m in modes if not m.is_pair and m.kind != "integrator"])
+        axs[2].scatter(real, np.full(real.size, i), **_pole_marker(key))
     ax = axs[0]
-    ax.set_xlim(-520, 40)
-    ax.set_ylim(-40, 900)
+    ax.set_xlim(-520, 60)
+    ax.set_ylim(300, 900)
     ax.set_xlabel("real part [rad/s]")
     ax.set_ylabel("imaginary part [rad/s]")
-    ax.set_title("upper half plane: the oscillating modes", fontsize="medium")
+    ax.set_title("upper half plane: the fast pairs", fontsize="medium")
+
     def first(key, kind):
         return next(m for m in lins[key]["modes"] if m.kind == kind)
     spool, line, bristle = first("spool", "spool"), first("lines", "line"), \
         first("lugre", "bristle")
-    pn = [m.omega_n for d in lins.values() for m in d["modes"] if m.kind == "pneumatic"]
-    notes = {f"pneumatic pairs ({min(pn):.0f}-{max(pn):.0f} rad/s)": (first("base", "pneumatic"),
-                                                                    -150, 14),
-             f"spool pair, |s| = spool_wn = {spool.omega_n:.0f} rad/s "
-             f"({spool.omega_n / (2 * math.pi):.0f} Hz)": (spool, 12, -16),
-             f"line pairs ({line.omega_n:.0f} rad/s)": (line, -130, -22),
-             f"LuGre bristle pair ({bristle.omega_n:.0f} rad/s)": (bristle, 14, -4)}
+    notes = {f"spool pair, |s| = spool_wn = {spool.omega_n:.0f} rad/s "
+             f"({spool.omega_n / (2 * math.pi):.0f} Hz)": (spool, 12, -18),
+             f"line pairs ({line.omega_n:.0f} rad/s)": (line, -150, -22),
+             f"LuGre bristle pair\n({bristle.omega_n:.0f} rad/s)": (bristle, 12, -4)}
     for text, (m, dx, dy) in notes.items():
         ax.annotate(text, (m.poles[0].real, m.poles[0].imag), xytext=(dx, dy),
                     textcoords="offset points", fontsize="small", ha="left")
-    ax.text(-500, 10, "integrator at 0 and the slow real poles: right", fontsize="small")
+    ax.text(-500, 320, "the pneumatic pairs: middle; the integrator at 0\nand the slow real "
+            "poles: right", fontsize="small")
+    pn = [m.omega_n for d in lins.values() for m in d["modes"] if m.kind == "pneumatic"]
     ax = axs[1]
+    ax.set_xlim(math.floor(min(pn) / 5) * 5 - 2, math.ceil(max(pn) / 5) * 5 + 2)
+    ax.set_xlabel("|s| of the pneumatic pair [rad/s]")
+    ax.set_title(f"pneumatic pair, each model\n({min(pn):.0f}-{max(pn):.0f} rad/s)",
+                 fontsize="medium")
+    ax = axs[2]
     ax.set_xscale("log")
     ax.set_xlim(0.01, 2.0)
-    ax.set_yticks(range(len(keys)), [LABELS[k] for k in keys])
-    ax.set_ylim(len(keys) - 0.5, -0.5)
     ax.set_xlabel("|real pole| [1/s]")
-    ax.set_title("real poles (the integrator left out):\nmean pressure (LuGre: pressure "
-                 "difference) < 0.05 1/s,\nthermal > 0.5 1/s", fontsize="medium")
+    ax.set_title("real poles (integrator left out):\nmean pressure < 0.05 1/s\n"
+                 "(LuGre: Pa - Pb), thermal > 0.5 1/s", fontsize="medium")
+    for ax in axs[1:]:
+        ax.set_ylim(len(keys) - 0.5, -0.5)
+        ax.set_yticks(range(len(keys)), [LABELS[k] for k in keys] if ax is axs[1] else [])
     handles, labels = axs[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=5)
     fig.suptitle("Poles of the plant u -> y linearized at mid-stroke, consistent preset, "
-                 "each model (open markers; base large)")
+                 "each model (open markers; base large; all on: small black star)")
     fs.save(fig, "poles", "Pole map of the plant linearized at mid-stroke, every model: the "
             "spool pair at 100 Hz, the line pairs, the bristle pair, the thermal poles")
 
@@ -395,6 +420,15 @@ def _fig_bode(fs, lins):
 
 # ----------------------------------------------------------------------------- friction
 FRICTION_LAWS = ("base", "zeroband_stop", "stribeck", "lugre")
+#: How friction_curves.png draws each law: a colour of its own (the laws lie on each other:
+#: F_stop on the base above the band, LuGre's steady state on Stribeck, Stribeck on the fit),
+#: the ones underneath wide, the ones on top dashed and thin, so that both show.
+FRICTION_STYLES = {
+    "base": dict(color="#9A9A9A", ls="-", lw=4.0, zorder=1),
+    "zeroband_stop": dict(color=PALETTE[0], ls=(0, (4, 2)), lw=1.6, zorder=3),
+    "stribeck": dict(color=PALETTE[2], ls="-", lw=4.0, alpha=0.7, zorder=2),
+    "lugre": dict(color=PALETTE[3], ls=(0, (3, 2)), lw=1.6, zorder=4),
+}
 
 
 def _fig_friction(fs, p):
@@ -403,17 +437,14 @@ def _fig_friction(fs, p):
     fit = ident.table1_fit()
     f1 = ident.TABLE1_AREA * ident.TABLE1_PRESSURE
     fig, axs = plt.subplots(1, 2, figsize=SIZES["wide"])
-    names = dict(base="zero band, Eq. 22 (base)", zeroband_stop="zero band + F_stop",
-                 stribeck="Stribeck", lugre="LuGre, steady state (dz/dt = 0)")
+    names = dict(base="zero band, Eq. 22 (base)",
+                 zeroband_stop="zero band + F_stop (above Dv: on the base)",
+                 stribeck="Stribeck (above Dv: on the Table 1 fit)",
+                 lugre="LuGre, steady state (dz/dt = 0; on Stribeck)")
     for ax, vmax in zip(axs, (0.7, 0.2)):
         for k in FRICTION_LAWS:
-            col, ls = STYLES[k]
-            if k == "lugre":
-                ax.plot(v, curves[k], color=col, ls=(0, (2, 3)), lw=2.5, label=names[k])
-            else:
-                ax.plot(v, curves[k], color=col, ls=ls, lw=3.0 if k == "base" else 1.5,
-                        label=names[k])
-        ax.plot(v, fit.predict(v), color="k", lw=1, ls="-.",
+            ax.plot(v, curves[k], label=names[k], **FRICTION_STYLES[k])
+        ax.plot(v, fit.predict(v), color="k", lw=1, ls="-.", zorder=3,
                 label=f"Table 1 fit {fit.Fdf:.2f} N + {fit.beta:.2f} N s/m v")
         ax.plot(ident.TABLE1_SPEED, f1, "ko", ms=5, label="Table 1 (A x pressure)")
         ax.axvline(p.Dv, color="k", lw=0.6, ls=":")
@@ -424,7 +455,8 @@ def _fig_friction(fs, p):
     axs[1].set_ylim(15, 40)
     axs[0].set_title("the whole Table 1 range (dotted: the zero band Dv)", fontsize="medium")
     axs[1].set_title("inside and just above the zero band", fontsize="medium")
-    axs[0].legend(loc="lower right", fontsize="small")
+    handles, labels = axs[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=3)
     fig.suptitle("Static friction curves of the friction laws, read from each generated model "
                  "at constant speed, against Table 1")
     fs.save(fig, "friction_curves", "Static friction curves: zero band, zero band + F_stop, "

@@ -147,6 +147,17 @@ def centre_comparison(params: ServoParams | None = None,
     return CentreComparison(u=u, rates=rates, rest=rest, steps=runs, params=params)
 
 
+#: Line style of each centre in :func:`plot_centre_comparison` (colours are the step sizes).
+CENTRE_STYLES = {"paper": "-.", "continuous": "-"}
+
+
+def step_colors(steps) -> dict:
+    """The colour of each step size in :func:`plot_centre_comparison`: the house palette's
+    C0, C1, ... in the order of `steps` (a step [m] -> colour; black is the centres' curves)."""
+    from ..plotting import PALETTE
+    return {dy: PALETTE[j % len(PALETTE)] for j, dy in enumerate(steps)}
+
+
 def plot_centre_comparison(cmp: CentreComparison, axes=None):
     """Draw a :class:`CentreComparison`: the rate of ``Pa - Pb`` against the command [kPa/s
     against V] with each model's rest voltages, the nonlinear step responses [mm] (paper's
@@ -156,11 +167,14 @@ def plot_centre_comparison(cmp: CentreComparison, axes=None):
         _, axes = plt.subplots(3, 1, sharex=False, figsize=(9, 10),
                                layout="constrained")
     ax = axes[0]
-    colors = {"paper": "C3", "continuous": "C0"}
+    # one meaning per colour in the whole figure: the line style tells the centres apart in
+    # every panel (paper's dash-dot, continuous solid), the colours are the step sizes below
     for name, r in cmp.rates.items():
-        ax.plot(cmp.u, r / 1e3, colors[name], label=f"{name} centre")
-        for uu in set(cmp.rest[name]):
-            ax.axvline(uu, color=colors[name], lw=0.8, ls=":")
+        ls = CENTRE_STYLES[name]
+        ax.plot(cmp.u, r / 1e3, color="k", ls=ls, label=f"{name} centre")
+        for uu in sorted(set(cmp.rest[name])):
+            ax.axvline(uu, color="0.45", lw=0.8, ls=":")
+    ax.plot([], [], color="0.45", lw=0.8, ls=":", label="rest voltages")
     ax.axhline(0.0, color="k", lw=0.6)
     ax.axvline(U_CENTRE, color="k", lw=0.6)
     ax.set_xlabel("valve command u [V]")
@@ -170,8 +184,8 @@ def plot_centre_comparison(cmp: CentreComparison, axes=None):
     ax.legend(fontsize=8)
     for k, (name, runs) in enumerate(cmp.steps.items()):
         for j, (dy, c) in enumerate(runs.items()):
-            col = f"C{j}"
-            ls = "-" if name == "continuous" else "-."
+            col = step_colors(runs)[dy]
+            ls = CENTRE_STYLES.get(name, "-")
             axes[1].plot(c.t, c.y_nonlinear * 1e3, color=col, ls=ls,
                          label=f"{name}, {dy * 1e3:+g} mm")
             axes[2].plot(c.t, c.u_nonlinear, color=col, ls=ls)

@@ -1,0 +1,105 @@
+"""Issue 19 item 15 (figure polish): what can be checked without pixels. One meaning per
+colour within a figure, every shaded band in a legend, no marker drawn over another's."""
+from __future__ import annotations
+
+import matplotlib
+import pytest
+
+matplotlib.use("Agg")
+
+from matplotlib.colors import to_hex  # noqa: E402
+
+from analysis._common import plt  # noqa: E402
+from workbench import plotting  # noqa: E402
+
+
+# ------------------------------------------------------------------------- model/centre.png
+def test_centre_comparison_keeps_colour_for_the_steps_and_style_for_the_centres():
+    """The rate panel draws the two centres in black (told apart by line style, as in the step
+    panels); the colours below are the step sizes, one each, from the house palette."""
+    import workbench as wb
+    from workbench.linear.centre import CENTRE_STYLES, step_colors
+    c = wb.linear.centre_comparison(steps=(-0.003, 0.003), t_end=1.0, n=11)
+    with plotting.style():
+        axes = wb.linear.plot_centre_comparison(c)
+    try:
+        top = {to_hex(ln.get_color()) for ln in axes[0].get_lines()}
+        steps = {to_hex(ln.get_color()) for ln in axes[1].get_lines()}
+        cols = step_colors(c.steps["paper"])
+        assert len(set(cols.values())) == len(cols) == 2
+        assert set(cols.values()) <= set(plotting.PALETTE)
+        assert steps == {to_hex(x) for x in cols.values()}
+        assert not top & steps, "a colour means a centre on top and a step below"
+        styles = {ln.get_label(): ln.get_linestyle() for ln in axes[0].get_lines()}
+        assert styles["paper centre"] == "-." and styles["continuous centre"] == "-"
+        assert set(CENTRE_STYLES) == set(c.steps)
+    finally:
+        plt.close("all")
+
+
+# ------------------------------------------------------------------ model/friction_curves.png
+def test_friction_curves_give_each_law_its_own_colour():
+    from analysis.model import FRICTION_LAWS, FRICTION_STYLES
+    cols = [to_hex(FRICTION_STYLES[k]["color"]) for k in FRICTION_LAWS]
+    assert len(set(cols)) == len(cols)
+    assert "#000000" not in cols           # black is the Table 1 fit
+
+
+# --------------------------------------------------------------------------- model/poles.png
+def test_pole_markers_are_distinct_and_all_on_sits_inside_the_others():
+    """Each model has its own (marker, colour); 'all on' shares poles with spool, lines and
+    LuGre, so it is drawn smaller and on top of their open markers."""
+    from analysis.model import VARIANTS, _pole_marker
+    kws = {k: _pole_marker(k) for k in VARIANTS}
+    pairs = {(kw["marker"], to_hex(kw.get("edgecolors", kw.get("color")))) for kw in kws.values()}
+    assert len(pairs) == len(kws)
+    others = [kw for k, kw in kws.items() if k != "all"]
+    assert all(kws["all"]["s"] < kw["s"] for kw in others)
+    assert all(kws["all"]["zorder"] > kw["zorder"] for kw in others)
+    assert all(kw["facecolors"] == "none" for kw in others)
+
+
+class _Capture:
+    """A figure set that keeps the figures instead of writing them."""
+
+    def __init__(self):
+        self.figs = {}
+
+    def save(self, fig, stem, caption, svg=False):
+        self.figs[stem] = fig
+
+
+def _legend_labels(fig):
+    return [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+
+
+# ------------------------------------------------------------------- bench/scaling.png, bench.png
+def test_scaling_draws_each_engine_in_a_house_colour_and_marker_of_its_own():
+    from analysis.bench import ENGINE_STYLES, ENGINES
+    assert set(ENGINE_STYLES) == set(ENGINES)
+    cols = [ENGINE_STYLES[e]["color"].upper() for e in ENGINES]
+    assert len(set(cols)) == len(cols) and set(cols) <= {c.upper() for c in plotting.PALETTE}
+    assert len({ENGINE_STYLES[e]["marker"] for e in ENGINES}) == len(ENGINES)
+
+
+def test_bench_figures_redraw_from_the_stored_json_with_a_one_line_axes_title(tmp_path):
+    import json
+
+    from analysis import bench
+    from analysis._common import FIGURES, FigureSet
+    fs = FigureSet("bench", bench.TITLE, root=tmp_path)
+    figs = {}
+    fs.save = lambda fig, stem, caption, svg=False: figs.setdefault(stem, fig)
+    with plotting.style():
+        bench.write(fs, json.loads((FIGURES / "bench" / "bench.json").read_text()))
+    try:
+        ax = figs["bench"].axes[0]
+        assert "\n" not in ax.get_title() and figs["bench"]._suptitle is not None
+        assert plotting.layout_problems(figs["bench"]) == []
+        assert plotting.layout_problems(figs["scaling"]) == []
+        title = figs["scaling"]._suptitle.get_text()
+        assert "threads" in title and "Dask" in title
+    finally:
+        plt.close("all")
+
+
