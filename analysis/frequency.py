@@ -111,6 +111,22 @@ def _plant_bode(fs):
                               "both presets")
 
 
+#: How sweeps.png draws each quantity: one colour per quantity (no colour twice), the closed
+#: form of wn a thin line on the wide numeric one (they agree to the line width).
+SWEEP_STYLES = {
+    "omega_n": dict(color=PALETTE[0], lw=3.0, alpha=0.6),
+    "omega_n_estimate": dict(color=PALETTE[3], lw=0.9),
+    "zeta": dict(color=PALETTE[4]),
+    "velocity_gain": dict(color=PALETTE[2]),
+}
+SWEEP_LABELS = {
+    "omega_n": "wn, numeric (eigenvalues)",
+    "omega_n_estimate": "wn, closed form sqrt(kappa A^2 (Pa/Va + Pb/Vb) / m)",
+    "zeta": "damping ratio zeta",
+    "velocity_gain": "DC flow gain Kv",
+}
+
+
 def _sweeps(fs):
     p0 = _p("consistent")
     specs = [("y0", np.linspace(-0.09, 0.09, 37), 1e3, "slider position y0 [mm]"),
@@ -123,10 +139,10 @@ def _sweeps(fs):
             p = _p(preset)
             s = linear.sweep(p, name, vals)
             x = (vals - p.Pe) / 1e6 if name == "Ps" else vals * scale
-            axes[0, j].plot(x, s["omega_n"], ls, color="C0")
-            axes[0, j].plot(x, s["omega_n_estimate"], ls, color="C3", lw=0.8)
-            axes[1, j].plot(x, s["zeta"], ls, color="C1")
-            axes[2, j].plot(x, s["velocity_gain"] * 1e3, ls, color="C2")
+            axes[0, j].plot(x, s["omega_n"], ls, **SWEEP_STYLES["omega_n"])
+            axes[0, j].plot(x, s["omega_n_estimate"], ls, **SWEEP_STYLES["omega_n_estimate"])
+            axes[1, j].plot(x, s["zeta"], ls, **SWEEP_STYLES["zeta"])
+            axes[2, j].plot(x, s["velocity_gain"] * 1e3, ls, **SWEEP_STYLES["velocity_gain"])
             out[(preset, name)] = s
         axes[2, j].set_xlabel(label)
         if name == "mass":
@@ -139,12 +155,10 @@ def _sweeps(fs):
     for a in axes[1, :]:
         a.set_yscale("log")
     # one legend below: what the colours are, and what the line styles are
-    key = [Line2D([], [], color="C0", label="wn, numeric (eigenvalues)"),
-           Line2D([], [], color="C3", lw=0.8,
-                  label="wn, closed form sqrt(kappa A^2 (Pa/Va + Pb/Vb) / m)"),
-           Line2D([], [], color="k", label="consistent preset"),
-           Line2D([], [], color="k", ls="--", label="paper preset")]
-    fig.legend(handles=key, loc="outside lower center", ncol=4)
+    key = [Line2D([], [], label=SWEEP_LABELS[k], **SWEEP_STYLES[k]) for k in SWEEP_STYLES]
+    key += [Line2D([], [], color="k", label="consistent preset"),
+            Line2D([], [], color="k", ls="--", label="paper preset")]
+    fig.legend(handles=key, loc="outside lower center", ncol=3)
     axes[0, 0].set_title("against position")
     axes[0, 1].set_title("against supply pressure (y0 = 0)")
     axes[0, 2].set_title("against mass (y0 = 0)")
@@ -305,6 +319,19 @@ def _kp_range(fs):
     return ys, out
 
 
+#: The line styles of nyquist.png: python-control's (nyquist.primary_style and mirror_style:
+#: solid/dashed, and dash-dot/dotted where it scales |L| > max_curve_magnitude = 15 down),
+#: the zooms' mirror curves dashed like python-control's.
+NYQUIST_STYLES = {
+    "w > 0": ct.config.defaults["nyquist.primary_style"][0],
+    "w < 0": ct.config.defaults["nyquist.mirror_style"][0],
+    f"w > 0, |L| > {ct.config.defaults['nyquist.max_curve_magnitude']:g} scaled":
+        ct.config.defaults["nyquist.primary_style"][1],
+    f"w < 0, |L| > {ct.config.defaults['nyquist.max_curve_magnitude']:g} scaled":
+        ct.config.defaults["nyquist.mirror_style"][1],
+}
+
+
 def _nyquist(fs):
     fig, axes = plt.subplots(1, 3, figsize=SIZES["wide"])
     lin = linear.linearize(_p("consistent"), 0.0)
@@ -337,9 +364,9 @@ def _nyquist(fs):
         axes[1].plot([-1, 0, Lgc.real], [0, 0, Lgc.imag], "o-", color=f"C{k}", lw=1.0, ms=5,
                      mec="k", mew=0.5,
                      label=f"{gname}: |L| = 1 at {m.w_gc:.3f} rad/s, PM = {m.pm:.1f} deg")
-        axes[1].plot(Lc.real, -Lc.imag, color=f"C{k}", ls=":")
+        axes[1].plot(Lc.real, -Lc.imag, color=f"C{k}", ls=NYQUIST_STYLES["w < 0"])
         axes[2].plot(Lc.real, Lc.imag, color=f"C{k}")
-        axes[2].plot(Lc.real, -Lc.imag, color=f"C{k}", ls=":")
+        axes[2].plot(Lc.real, -Lc.imag, color=f"C{k}", ls=NYQUIST_STYLES["w < 0"])
         axes[2].plot(-1.0 / m.gm, 0.0, "o", color=f"C{k}", ms=7, mec="k", mew=0.5,
                      label=f"{gname}: -1/GM = {-1 / m.gm:.4f}")
     axes[0].set_title("python-control Nyquist (large arcs scaled)")
@@ -360,8 +387,14 @@ def _nyquist(fs):
         a.set_ylabel("Im L [-]")
     # one legend below: a row per gain set (the count, the phase margin, the gain margin)
     plotting.legend_outside(fig, ncol=3)
+    # and the line styles inside the left panel's loop (python-control's: the arcs beyond
+    # |L| = 15 drawn scaled; the zooms draw only unscaled curves)
+    axes[0].legend(handles=[Line2D([], [], color="k", ls=ls, lw=1.2, label=lab)
+                            for lab, ls in NYQUIST_STYLES.items()],
+                   loc="center", fontsize="small", title="line styles",
+                   title_fontsize="small")
     fig.suptitle("Nyquist diagram of L(z) at mid-stroke, consistent preset "
-                 "(solid: w > 0, dotted: w < 0)")
+                 "(solid: w > 0, dashed: w < 0)")
     fs.save(fig, "nyquist", "Nyquist diagrams of the Table 4 and Table 6 loops, consistent "
                            "preset, mid-stroke, with zooms at -1 and at the origin")
     return counts
@@ -389,6 +422,25 @@ VALIDATION = (("consistent", lambda: _p("consistent")),
               ("consistent, viscous friction only", lambda: linear.viscous_only(_p("consistent"))))
 
 
+def stick_holds(t, stuck):
+    """The holds of a stuck mask after the start (the rest before the step left out):
+    (count, mean length [s], first start [s])."""
+    st = np.asarray(stuck, dtype=bool)
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], st.astype(np.int8), [0]))))
+    starts, ends = edges[::2], edges[1::2]
+    if len(starts) > 1 and starts[0] == 0:      # the rest before the step: not a hold
+        starts, ends = starts[1:], ends[1:]
+    dt = float(t[1] - t[0])
+    return len(starts), float(np.mean(ends - starts)) * dt, float(t[starts[0]])
+
+
+def stick_holds_text(t, stuck, dev, fs_max) -> str:
+    n, mean, first = stick_holds(t, stuck)
+    return (f"stick: {n} holds of {mean * 1e3:.0f} ms on average from {first:.1f} s\n"
+            f"(static friction {fs_max * 1e3:g} mN), within "
+            f"{np.max(np.abs(dev[np.asarray(stuck, bool)])) * 1e6:.1f} um of the linear model")
+
+
 def _validation(fs):
     steps = (0.001, 0.005)
     fig, axes = plt.subplots(len(VALIDATION), 2, figsize=SIZES["grid"], sharex=True)
@@ -404,7 +456,13 @@ def _validation(fs):
             stuck = c.mode == wb.model.STICK
             if stuck.any():
                 ax.fill_between(c.t, 0, dy * 1e3 * 1.05, where=stuck, color="0.85", lw=0,
-                                label="nonlinear stuck")
+                                label="nonlinear model in the stick mode")
+            if stuck.any() and p.Fsfmax < 0.01:
+                # viscous only: the stick mode is real (the slider slows through the tiny
+                # band Dv and holds until its 1 mN static friction breaks), but short
+                ax.text(0.98, 0.18, stick_holds_text(c.t, stuck, c.y_linear - c.y_nonlinear,
+                                                     p.Fsfmax),
+                        transform=ax.transAxes, ha="right", fontsize="small")
             fr = c.mode_fractions()
             ax.set_title(f"{label}: {dy * 1e3:g} mm step, NRMS = {c.nrms:.3f}",
                          fontsize="medium")

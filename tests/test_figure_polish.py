@@ -70,7 +70,66 @@ class _Capture:
 
 
 def _legend_labels(fig):
-    return [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    """The labels of the figure's legends and of its axes' legends."""
+    legs = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend()]
+    return [t.get_text() for leg in legs for t in leg.get_texts()]
+
+
+# ------------------------------------------------------------------------ frequency/sweeps.png
+def test_sweeps_use_each_colour_for_one_quantity_and_key_them_all():
+    from analysis import frequency as F
+    cols = [to_hex(F.SWEEP_STYLES[k]["color"]) for k in F.SWEEP_STYLES]
+    assert len(set(cols)) == len(cols)
+    fs = _Capture()
+    with plotting.style():
+        F._sweeps(fs)
+    fig = fs.figs["sweeps"]
+    try:
+        for k, lab in F.SWEEP_LABELS.items():
+            assert lab in _legend_labels(fig), k
+        # each colour on the axes is one quantity's
+        by_colour = {}
+        for ax, row in zip(fig.axes, [0, 0, 0, 1, 1, 1, 2, 2, 2]):
+            for ln in ax.get_lines():
+                by_colour.setdefault(to_hex(ln.get_color()), set()).add(row)
+        assert all(len(rows) == 1 for rows in by_colour.values())
+    finally:
+        plt.close("all")
+
+
+# ----------------------------------------------------------------------- frequency/nyquist.png
+def test_nyquist_keys_python_controls_line_styles():
+    """python-control draws w < 0 dashed and the scaled arcs dash-dot / dotted: the figure's
+    key says so (it said dotted was w < 0), and the zooms draw w < 0 dashed too."""
+    import control as ct
+
+    from analysis import frequency as F
+    fs = _Capture()
+    with plotting.style():
+        F._nyquist(fs)
+    fig = fs.figs["nyquist"]
+    try:
+        labels = _legend_labels(fig)
+        d = ct.config.defaults
+        assert set(F.NYQUIST_STYLES.values()) == set(d["nyquist.primary_style"]
+                                                     + d["nyquist.mirror_style"])
+        for lab in F.NYQUIST_STYLES:
+            assert lab in labels
+        styles = {ln.get_linestyle() for ax in fig.axes[1:] for ln in ax.get_lines()}
+        assert ":" not in styles and "--" in styles
+    finally:
+        plt.close("all")
+
+
+# -------------------------------------------------------------- frequency/validation_steps.png
+def test_stick_holds_count_the_holds_after_the_start():
+    import numpy as np
+
+    from analysis.frequency import stick_holds
+    t = np.arange(10) * 0.1
+    stuck = np.array([1, 1, 0, 0, 1, 0, 1, 1, 1, 0], bool)
+    n, mean, first = stick_holds(t, stuck)
+    assert (n, first) == (2, pytest.approx(0.4)) and mean == pytest.approx(0.2)
 
 
 # ------------------------------------------------------------------- bench/scaling.png, bench.png
