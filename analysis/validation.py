@@ -41,6 +41,50 @@ def _pct(x, truth):
     return 100.0 * (x / truth - 1.0)
 
 
+def _fig_bisection(fs, grid, gm, fine, fm, bis, sgn):
+    """bisection.png: the metric on a grid (gm [m] at grid, fm at fine) with the dichotomous
+    bisection's evaluations coloured by step, and both methods' bracket widths."""
+    from matplotlib.ticker import MaxNLocator
+    hist = bis.history
+    fig, axs = plt.subplots(1, 3, figsize=SIZES["wide"])
+    hv = np.array([h["value"] for h in hist])
+    hm = np.array([h["mean_abs"] for h in hist])
+    hs = np.array([h["step"] for h in hist])
+    for ax, zoom in ((axs[0], False), (axs[1], True)):
+        gx, gy = (fine, fm) if zoom else (grid, gm)
+        ax.plot(gx, gy * 1e3, color="0.6", lw=1, marker=".", label="metric on a grid")
+        sc = ax.scatter(hv, hm * 1e3, c=hs, cmap="viridis", s=26, zorder=3,
+                        label="bisection evaluations")
+        ax.axvline(ident.EXAMPLE_TRUTH["C"], color="k", lw=1, ls="--",
+                   label="hidden truth C = 0.58")
+        ax.set_xlabel("C [-]")
+        ax.set_ylabel("stable mean |y_sim - y_exp| [mm]")
+        if zoom:
+            ax.set_xlim(0.55, 0.61)
+            ax.set_ylim(0, 2.2)
+            ax.set_title("zoom near the minimum")
+        else:
+            ax.set_title("the paper's metric against C")
+            ax.legend(loc="upper center")
+    # the colour bar below its panel: beside it, its label ran into the next panel's
+    cb = fig.colorbar(sc, ax=axs[1], location="bottom", shrink=0.9, aspect=30,
+                      label="bisection step [-] (-1: the end checks)")
+    cb.ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax = axs[2]
+    for res, lab in ((bis, "dichotomous"), (sgn, "signed")):
+        widths = [hi - lo for lo, hi in res.brackets]
+        ax.semilogy(np.arange(len(widths)), widths, marker="o", ms=3,
+                    label=f"{lab}: C = {res.value:.4f}, {res.nfev} replays")
+    ax.axhline(1e-3, color="k", lw=0.7, ls=":", label="tol = 1e-3")
+    ax.set_xlabel("bisection step [-]")
+    ax.set_ylabel("bracket width [-]")
+    ax.set_title("convergence")
+    ax.set_ylim(top=8.0)           # room for the legend above the lines
+    ax.legend(loc="upper right")
+    fs.save(fig, "bisection", "The metric against C and the bisection's evaluations; "
+                              "bracket width per step for both methods")
+
+
 def build(fs) -> None:
     data = ident.load_example()
     preset = wb.ServoParams.consistent()
@@ -106,40 +150,7 @@ def build(fs) -> None:
            header="dichotomous bisection of C on the stable mean |y_sim - y_exp|, bracket "
                   "[0.3, 1], tol 1e-3\nstep -1: the end checks (metric falls into the bracket)")
 
-    fig, axs = plt.subplots(1, 3, figsize=SIZES["wide"])
-    hv = np.array([h["value"] for h in hist])
-    hm = np.array([h["mean_abs"] for h in hist])
-    hs = np.array([h["step"] for h in hist])
-    for ax, zoom in ((axs[0], False), (axs[1], True)):
-        gx, gy = (fine, fm) if zoom else (grid, gm)
-        ax.plot(gx, gy * 1e3, color="0.6", lw=1, marker=".", label="metric on a grid")
-        sc = ax.scatter(hv, hm * 1e3, c=hs, cmap="viridis", s=26, zorder=3,
-                        label="bisection evaluations")
-        ax.axvline(ident.EXAMPLE_TRUTH["C"], color="k", lw=1, ls="--",
-                   label="hidden truth C = 0.58")
-        ax.set_xlabel("C [-]")
-        ax.set_ylabel("stable mean |y_sim - y_exp| [mm]")
-        if zoom:
-            ax.set_xlim(0.55, 0.61)
-            ax.set_ylim(0, 2.2)
-            ax.set_title("zoom near the minimum")
-        else:
-            ax.set_title("the paper's metric against C")
-            ax.legend(loc="upper center")
-    fig.colorbar(sc, ax=axs[1], label="bisection step [-] (-1: end checks)")
-    ax = axs[2]
-    for res, lab in ((bis, "dichotomous"), (sgn, "signed")):
-        widths = [hi - lo for lo, hi in res.brackets]
-        ax.semilogy(np.arange(len(widths)), widths, marker="o", ms=3,
-                    label=f"{lab}: C = {res.value:.4f}, {res.nfev} replays")
-    ax.axhline(1e-3, color="k", lw=0.7, ls=":", label="tol = 1e-3")
-    ax.set_xlabel("bisection step [-]")
-    ax.set_ylabel("bracket width [-]")
-    ax.set_title("convergence")
-    ax.set_ylim(top=8.0)           # room for the legend above the lines
-    ax.legend(loc="upper right")
-    fs.save(fig, "bisection", "The metric against C and the bisection's evaluations; "
-                              "bracket width per step for both methods")
+    _fig_bisection(fs, grid, gm, fine, fm, bis, sgn)
 
     # ---------------------------------------------------------------- least squares, seeds
     rows = [dict(seed=ident.EXAMPLE_SETTINGS["seed"], **{f"{n}": fit.values[n] for n in FIT_NAMES},

@@ -162,3 +162,35 @@ def test_bench_figures_redraw_from_the_stored_json_with_a_one_line_axes_title(tm
         plt.close("all")
 
 
+# -------------------------------------------------------------------- validation/bisection.png
+def test_bisection_colour_bar_label_is_clear_of_the_next_panel():
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from analysis import validation as V
+    grid = np.linspace(0.3, 1.0, 29)
+    fine = np.linspace(0.55, 0.61, 13)
+    metric = lambda c: np.abs(c - 0.58) * 0.04        # noqa: E731
+    hist = [dict(step=s, value=v, mean_abs=metric(v)) for s, v in
+            [(-1, 0.3), (-1, 1.0), (0, 0.65), (1, 0.475), (2, 0.5625), (3, 0.6)]]
+    bis = SimpleNamespace(history=hist, brackets=[(0.3, 1.0), (0.475, 0.65), (0.5625, 0.6)],
+                          value=0.58, nfev=6)
+    sgn = SimpleNamespace(brackets=[(0.3, 1.0), (0.5625, 0.65)], value=0.58, nfev=3)
+    fs = _Capture()
+    with plotting.style():
+        V._fig_bisection(fs, grid, metric(grid), fine, metric(fine), bis, sgn)
+    fig = fs.figs["bisection"]
+    try:
+        fig.canvas.draw()
+        r = fig.canvas.get_renderer()
+        cbar = next(ax for ax in fig.axes if ax.get_label() == "<colorbar>")
+        label = (cbar.xaxis.label if cbar.xaxis.label.get_text() else cbar.yaxis.label)
+        other = fig.axes[2].yaxis.label
+        assert "bisection step" in label.get_text()
+        assert not label.get_window_extent(r).overlaps(other.get_window_extent(r))
+        assert plotting.layout_problems(fig) == []
+    finally:
+        plt.close("all")
+
+
