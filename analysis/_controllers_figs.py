@@ -140,6 +140,34 @@ def _fig_sine_response(fs, allruns):
             "dotted: the fixed PID at the RBF's final gains (cf. Fig. 25).")
 
 
+FROZEN_BAND_ALPHA = 0.15
+
+
+def frozen_key(fig) -> list:
+    """The handles of frozen_margins.png's one legend: the two runs' colours, the line styles,
+    the fixed PIDs and every shaded band the axes hold (one entry per label)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+    key = [Line2D([], [], color=OKABE_ITO["vermillion"], label="pulse run"),
+           Line2D([], [], color=OKABE_ITO["reddish purple"], label="sine run"),
+           Line2D([], [], color="0.3", label="margins at mid-stroke; Ki"),
+           Line2D([], [], color="0.3", ls=":", lw=1.2, label="margins at the current position")]
+    seen = set()
+    for ax in fig.axes:
+        for ln in ax.get_lines():
+            lab = ln.get_label()
+            if lab.startswith("fixed PID") and lab not in seen:
+                seen.add(lab)
+                key.append(Line2D([], [], color="k", ls=ln.get_linestyle(), lw=0.8, label=lab))
+    for ax in fig.axes:
+        for p in ax.patches:
+            lab = p.get_label()
+            if lab and not lab.startswith("_") and lab not in seen:
+                seen.add(lab)
+                key.append(Patch(color=p.get_facecolor(), lw=0, label=lab))
+    return key
+
+
 def _fig_frozen(fs, frozen, pid_refs):
     fig, axs = plt.subplots(3, 2, figsize=(12, 9), sharex=True)
     for j, preset in enumerate(PRESETS):
@@ -154,9 +182,10 @@ def _fig_frozen(fs, frozen, pid_refs):
             axs[1, j].plot(f["t"], 20 * np.log10(f["cur_gm"]), color=color, ls=":", lw=1.2,
                            label=f"{ref_name}, current position")
             axs[2, j].semilogy(f["t"], f["ki"], color=color, label=f"{ref_name}: Ki")
-            for a, b in _intervals(f["t"], f["endstop"]):
+            for n, (a, b) in enumerate(_intervals(f["t"], f["endstop"])):
                 for ax in axs[:, j]:
-                    ax.axvspan(a, b, color=color, alpha=0.08, lw=0)
+                    ax.axvspan(a, b, color=color, alpha=FROZEN_BAND_ALPHA, lw=0,
+                               label=f"{ref_name} run at the end stop" if n == 0 else None)
         for ref_name, ls in (("pulse", "--"), ("sine", "-.")):
             m = pid_refs[preset][ref_name]
             axs[0, j].axhline(m.pm, color="k", ls=ls, lw=0.8,
@@ -168,8 +197,9 @@ def _fig_frozen(fs, frozen, pid_refs):
         axs[1, j].set(ylabel="gain margin [dB]")
         axs[2, j].set(ylabel="Ki [V/m per sample]", xlabel="time [s]")
         axs[0, j].set_ylim(bottom=0)
-        for ax in axs[:, j]:
-            ax.legend(fontsize="small", ncol=2)
+    # one key below the panels (it covered the lines in each): the colours are the runs, the
+    # line styles the linearization point and the fixed PIDs, the bands the end stop
+    fig.legend(handles=frozen_key(fig), loc="outside lower center", ncol=4, fontsize="small")
     fs.save(fig, "frozen_margins",
             "Frozen-gain stability of the RBF-tuned PID: every 100 ms its gains are frozen into "
             "an incremental PID around the linearized plant (mid-stroke: solid; nearest rest "

@@ -162,6 +162,37 @@ def test_bench_figures_redraw_from_the_stored_json_with_a_one_line_axes_title(tm
         plt.close("all")
 
 
+# ------------------------------------------------------------- controllers/frozen_margins.png
+def test_frozen_margins_legend_lists_the_end_stop_bands():
+    """The shaded end-stop intervals are in the figure's one legend (they were in none)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from analysis import _controllers_figs as CF
+    from analysis._controllers_runs import PRESETS
+    t = np.linspace(0.0, 40.0, 401)
+    def run(stop):
+        return dict(t=t, mid_pm=np.full_like(t, 60.0), cur_pm=np.full_like(t, 58.0),
+                    mid_gm=np.full_like(t, 100.0), cur_gm=np.full_like(t, 90.0),
+                    ki=np.full_like(t, 1e-3), endstop=(t > 30) & (t < 32) if stop else t < 0)
+    frozen = {p: {"pulse": run(p == "consistent"), "sine": run(False)} for p in PRESETS}
+    ref = SimpleNamespace(pm=89.0, gm_db=50.0)
+    pid_refs = {p: {"pulse": ref, "sine": ref} for p in PRESETS}
+    fs = _Capture()
+    with plotting.style():
+        CF._fig_frozen(fs, frozen, pid_refs)
+    fig = fs.figs["frozen_margins"]
+    try:
+        labels = _legend_labels(fig)
+        assert "pulse run at the end stop" in labels
+        assert "sine run at the end stop" not in labels        # that run never got there
+        assert {"pulse run", "sine run", "fixed PID (Table 4)", "fixed PID (Kp 30)"} <= set(labels)
+        assert all(ax.get_legend() is None for ax in fig.axes)  # one legend, below
+    finally:
+        plt.close("all")
+
+
 # -------------------------------------------------------------------- validation/bisection.png
 def test_bisection_colour_bar_label_is_clear_of_the_next_panel():
     from types import SimpleNamespace
