@@ -41,6 +41,8 @@ SHORT = {"pulse: PID (Table 4)": "pulse\nPID T4", "pulse: RBF-PID (Table 5)": "p
          "sine: PID (Table 6 initial gains)": "sine\nPID T6", "sine: RBF-PID (Table 6)":
          "sine\nRBF T6"}
 COLORS = dict(kf="C0", rts="C1", bd="C7", bw="C2", bw0="C3", true="k")
+#: The two windows of velocity_estimates.png [s] (a few cycles each: legible on a slide).
+VELOCITY_WINDOWS = ((1.95, 2.30), (4.0, 4.15))
 #: Legend names of the closed-loop variants.
 FEEDS = {"measured": "measured position fed back", "kf": "KF-filtered position fed back"}
 
@@ -91,39 +93,52 @@ def _velocity(fs):
           f"samples (smoother: {cover_s:.1%}).")
 
     t = res.t
-    fig, axs = plt.subplots(3, 2, figsize=SIZES["grid"], sharex="col")
-    windows = [(1.95, 2.45), (4.0, 4.3)]
+    # for a slide: four rows of at most three lines each (the filters, the differences, the
+    # filters' errors with their bands, the position), short windows, a legend per row
+    fig, axs = plt.subplots(4, 2, figsize=(SIZES["grid"][0], 11.0), sharex="col")
+    windows = VELOCITY_WINDOWS
     titles = ["after the reference edge at t = 2 s", "creeping approach to the target"]
     for j, (a, b) in enumerate(windows):
         m = (t >= a) & (t <= b)
+        lo, hi = np.percentile(res.v[m] * 1e3, [0, 100])
+        vlim = (lo - 0.1 * (hi - lo) - 5, hi + 0.1 * (hi - lo) + 5)
         ax = axs[0, j]
         ax.fill_between(t[m], (f.v - 2 * f.v_std)[m] * 1e3, (f.v + 2 * f.v_std)[m] * 1e3,
-                        color=COLORS["kf"], alpha=0.2, label="KF +/-2 sigma")
-        ax.plot(t[m], v["bd"][m] * 1e3, color=COLORS["bd"], lw=0.6, label=names["bd"])
-        for k in ("kf", "rts", "bw", "bw0"):
-            ax.plot(t[m], v[k][m] * 1e3, color=COLORS[k], lw=1.0, label=names[k])
-        ax.plot(t[m], res.v[m] * 1e3, color="k", lw=1.4, label="true")
-        ax.set_ylabel("velocity [mm/s]")
-        ax.set_title(f"Velocity estimates vs truth, {titles[j]}")
-        lo, hi = np.percentile(res.v[m] * 1e3, [0, 100])
-        ax.set_ylim(lo - 0.1 * (hi - lo) - 5, hi + 0.1 * (hi - lo) + 5)
+                        color=COLORS["kf"], alpha=0.2, lw=0, label="KF +/-2 sigma")
+        for k in ("kf", "rts"):
+            ax.plot(t[m], v[k][m] * 1e3, color=COLORS[k], lw=1.3, label=names[k])
+        ax.plot(t[m], res.v[m] * 1e3, color="k", lw=1.6, label="true")
+        ax.set_title(f"{titles[j]}\nthe Kalman filter and the RTS smoother")
         ax = axs[1, j]
-        ax.fill_between(t[m], -2 * f.v_std[m] * 1e3, 2 * f.v_std[m] * 1e3, color=COLORS["kf"],
-                        alpha=0.2, label="KF +/-2 sigma")
-        ax.fill_between(t[m], -2 * s.v_std[m] * 1e3, 2 * s.v_std[m] * 1e3, color=COLORS["rts"],
-                        alpha=0.25, label="RTS +/-2 sigma")
-        for k in ("kf", "rts", "bw0"):
-            ax.plot(t[m], (v[k] - res.v)[m] * 1e3, color=COLORS[k], lw=0.9, label=names[k])
-        ax.set_ylabel("estimate - true [mm/s]")
-        ax.set_title("Estimation error with the filters' 2-sigma bands")
-        ax.set_ylim(-40, 40)
+        ax.plot(t[m], v["bd"][m] * 1e3, color=COLORS["bd"], lw=0.8, label=names["bd"])
+        for k in ("bw", "bw0"):
+            ax.plot(t[m], v[k][m] * 1e3, color=COLORS[k], lw=1.3, label=names[k])
+        ax.plot(t[m], res.v[m] * 1e3, color="k", lw=1.6, label="true")
+        ax.set_title("the differences of the measured position")
+        for ax in axs[:2, j]:
+            ax.set_ylabel("velocity [mm/s]")
+            ax.set_ylim(*vlim)
         ax = axs[2, j]
-        ax.plot(t[m], (z - res.y)[m] * 1e6, ".", ms=2, color="C7", label="measured - true")
-        ax.plot(t[m], (f.y - res.y)[m] * 1e6, color=COLORS["kf"], lw=0.9, label="KF - true")
+        ax.fill_between(t[m], -2 * f.v_std[m] * 1e3, 2 * f.v_std[m] * 1e3, color=COLORS["kf"],
+                        alpha=0.2, lw=0, label="KF +/-2 sigma")
+        ax.fill_between(t[m], -2 * s.v_std[m] * 1e3, 2 * s.v_std[m] * 1e3, color=COLORS["rts"],
+                        alpha=0.3, lw=0, label="RTS +/-2 sigma")
+        for k in ("kf", "rts"):
+            ax.plot(t[m], (v[k] - res.v)[m] * 1e3, color=COLORS[k], lw=1.1, label=names[k])
+        ax.set_ylabel("estimate - true [mm/s]")
+        ax.set_title("the filters' errors with their 2-sigma bands")
+        ax.set_ylim(-40, 40)
+        ax = axs[3, j]
+        ax.plot(t[m], (z - res.y)[m] * 1e6, ".", ms=3, color=COLORS["bd"],
+                label="measured - true")
+        ax.plot(t[m], (f.y - res.y)[m] * 1e6, color=COLORS["kf"], lw=1.1, label="KF - true")
         ax.set_ylabel("position error [um]")
         ax.set_xlabel("time [s]")
-        ax.set_title("Position: sensor error and KF position error")
-    plotting.legend_outside(fig, axs[:, 0])       # one legend, below the traces
+        ax.set_title("position: sensor error and KF position error")
+    for row in axs:                      # a legend per row, right of it, listing that row
+        h, lab = row[0].get_legend_handles_labels()
+        row[1].legend(h, lab, loc="center left", bbox_to_anchor=(1.02, 0.5),
+                      fontsize="small")
     fs.save(fig, "velocity_estimates",
             "Velocity estimates against the true velocity (consistent preset, Table 4 PID, "
             "pulse): traces, errors with the 2-sigma bands, and the position error")

@@ -225,3 +225,26 @@ def test_bisection_colour_bar_label_is_clear_of_the_next_panel():
         plt.close("all")
 
 
+# ------------------------------------------------------------ estimation/velocity_estimates.png
+def test_velocity_estimates_show_at_most_three_estimates_a_panel(tmp_path):
+    """For a slide: no panel draws more than three estimators (besides the truth), each row
+    has its legend, and the windows are short (a few creep cycles)."""
+    from analysis import estimation as E
+    from analysis._common import FigureSet
+    fs = FigureSet("estimation", E.TITLE, root=tmp_path)
+    figs = {}
+    fs.save = lambda fig, stem, caption, svg=False: figs.setdefault(stem, fig)
+    with plotting.style():
+        E._velocity(fs)
+    fig = figs["velocity_estimates"]
+    try:
+        assert all(b - a <= 0.35 for a, b in E.VELOCITY_WINDOWS)
+        rows = fig.axes[0].get_gridspec().nrows
+        for ax in fig.axes:
+            labels = [ln.get_label() for ln in ax.get_lines() if ln.get_label() != "true"
+                      and not ln.get_label().startswith("_")]
+            assert len(labels) <= 3, labels
+        assert sum(ax.get_legend() is not None for ax in fig.axes) == rows
+        assert plotting.layout_problems(fig) == []
+    finally:
+        plt.close("all")
