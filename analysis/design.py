@@ -40,7 +40,7 @@ ZOOM_EDGE = 22.0
 
 @functools.lru_cache(maxsize=None)
 def _lqr_gains():
-    return wb.StateFeedback.lqr().gains          # designed once, on the consistent preset
+    return wb.design.lqr().gains          # designed once, on the consistent preset
 
 
 CONTROLLERS = {

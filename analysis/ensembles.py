@@ -57,7 +57,7 @@ P0 = wb.ServoParams.consistent()
 def _prototype(name):
     """The design study's preset `name`, designed on the nominal consistent preset (made once:
     the designs solve for rest voltages, observers and LQR gains)."""
-    make = dict(pid=wb.PositionalPID.tuned, lqr=lambda: wb.StateFeedback.lqr(P0),
+    make = dict(pid=wb.PositionalPID.tuned, lqr=lambda: wb.design.lqr(P0),
                 cascade=lambda: wb.ForceCascade.tuned(params=P0),
                 smc=lambda: wb.SlidingMode.design(params=P0))
     return make[name]()
@@ -69,7 +69,7 @@ def positional_pid():
 
 
 def state_feedback():
-    """The PVA+I state feedback by LQR (``StateFeedback.lqr``), designed on the nominal
+    """The PVA+I state feedback by LQR (``wb.design.lqr``), designed on the nominal
     consistent preset."""
     return copy.copy(_prototype("lqr"))
 

@@ -1,4 +1,4 @@
-"""Beyond the paper's model: what each model option changes (issue 15).
+"""Beyond the paper's model: what each model option changes (``python -m analysis model``).
 
 Every extension of :class:`workbench.ModelOptions` alone, and all of them at once, against the
 paper's model (the base), on the consistent preset:

@@ -108,12 +108,12 @@ def pieces(out_dir: str) -> dict:
     out = {"kernel": _corename()}
     pc, pp = wb.ServoParams.consistent(), wb.ServoParams.paper()
     for name, p in (("consistent", pc), ("paper", pp)):
-        out[f"lqr_{name}"] = repr(wb.StateFeedback.lqr(p).gains)
+        out[f"lqr_{name}"] = repr(wb.design.lqr(p).gains)
         out[f"place_{name}"] = repr(wb.design.place([-60 + 110j, -60 - 110j, -50, -30],
                                                     p).gains)
     out["kalman"] = repr(kalman_gain(1e-3, 2.0, 5.3e-6))
     # the design study's chaotic run: the LQR designed on the consistent preset, paper plant
-    lqr = wb.StateFeedback(*wb.StateFeedback.lqr().gains, params=pp)
+    lqr = wb.StateFeedback(*wb.design.lqr().gains, params=pp)
     res = wb.simulate(wb.Plant(pp), lqr, wb.reference.pulse(), 14.0)
     out["lqr_paper_run"] = _digest(res.y, res.u)
     cas = wb.ForceCascade.tuned()
@@ -135,8 +135,8 @@ def pieces(out_dir: str) -> dict:
                       for k, o in model.VARIANTS.items()})
     fs.json("fit", dict(values=fit.values, std={n: validation._std(v)
                                                 for n, v in fit.std.items()}))
-    la = wb.design.loop_analysis(wb.StateFeedback.lqr(pp))        # as design/margins.json
-    fs.json("design", dict(K=wb.StateFeedback.lqr().design["K"], gm_db=la.gm_db, pm_deg=la.pm,
+    la = wb.design.loop_analysis(wb.design.lqr(pp))        # as design/margins.json
+    fs.json("design", dict(K=wb.design.lqr().design["K"], gm_db=la.gm_db, pm_deg=la.pm,
                            w_gc=la.w_gc, w_pc=la.w_pc, max_pole=la.max_pole))
     for f in sorted(fs.dir.iterdir()):
         out[f"file:{f.name}"] = f.read_text()

@@ -324,7 +324,7 @@ def test_step_by_hand_refuses_a_reference_or_measurement_that_is_not_finite(name
 
 @pytest.mark.bad_input
 @pytest.mark.parametrize("make", [wb.ForceCascade.tuned, wb.SlidingMode.design,
-                                  wb.StateFeedback.lqr], ids=["cascade", "sliding", "lqr"])
+                                  wb.design.lqr], ids=["cascade", "sliding", "lqr"])
 def test_a_pressure_controller_given_only_a_position_says_what_it_needs(make):
     c = make()
     with pytest.raises(ValueError, match=r"\.step uses the measurements left unknown \(nan: pa, "

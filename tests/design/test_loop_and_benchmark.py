@@ -14,7 +14,7 @@ def test_pressure_feedback_raises_the_crossover_at_a_good_phase_margin():
     """The notebook's point: the tuned PID crosses over near 30 rad/s with a 9 dB gain margin
     (the pneumatic resonance at 110 rad/s limits it); the LQR with pressure feedback crosses
     at ~150 rad/s with no phase crossover at mid-stroke."""
-    pid, pva = loop_analysis(wb.PositionalPID.tuned()), loop_analysis(wb.StateFeedback.lqr())
+    pid, pva = loop_analysis(wb.PositionalPID.tuned()), loop_analysis(wb.design.lqr())
     assert pid.meets() and pva.meets()
     assert max(pva.w_gc) > 3 * max(pid.w_gc)
     assert math.isinf(pva.gm_db[1])

@@ -67,7 +67,7 @@ def test_the_old_estimate_is_the_travel_from_the_balanced_rest_and_the_designs_s
 
 
 def test_no_design_beats_the_valve_limit(limit):
-    designs = [wb.ForceCascade.tuned(), wb.SlidingMode.design(), wb.StateFeedback.lqr(P),
+    designs = [wb.ForceCascade.tuned(), wb.SlidingMode.design(), wb.design.lqr(P),
                wb.PositionalPID.tuned()]
     for c in designs:
         res = wb.simulate(PLANT, c, wb.reference.pulse(), 22.0)

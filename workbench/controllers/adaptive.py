@@ -419,11 +419,11 @@ def learning_pieces(params, tuned: str, defaults: dict, omega_o, kw: dict):
     (:data:`workbench.design.presets.TUNED` ``[tuned]``) and by `kw`; an extended-state
     observer (bandwidth `omega_o` [rad/s], default the preset's), adaptive friction from
     `params` as the prior and the band hold, unless `kw` gives its own."""
-    from ..design.presets import TUNED
     from .observer import ExtendedStateObserver
+    from .tuned import tuned_params
     p = ServoParams.coerce(params)
     base = dict(defaults, omega_o=300.0)
-    base.update(TUNED.get(tuned, {}).get("params", {}))
+    base.update(tuned_params(tuned, required=False))
     base.update(kw)
     preset_omega_o = base.pop("omega_o")
     omega_o = preset_omega_o if omega_o is None else omega_o

@@ -214,8 +214,8 @@ class ADRC(FrontEndController):
     def design(cls, **kw) -> "ADRC":
         """The bandwidths the robust tuning found (:data:`workbench.design.presets.TUNED`
         ``["adrc"]``, with the command that made it); the defaults where there is none."""
-        from ..design.presets import TUNED
-        return cls(**{**TUNED.get("adrc", {}).get("params", {}), **kw})
+        from .tuned import tuned_params
+        return cls(**{**tuned_params("adrc", required=False), **kw})
 
     def __repr__(self):
         return (f"ADRC(omega_c={self.omega_c:g}, omega_o={self.omega_o:g}, "

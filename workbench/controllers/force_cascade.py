@@ -162,7 +162,7 @@ class ForceCascade(FrontEndController):
 
     @classmethod
     def hand(cls, **kw) -> "ForceCascade":
-        """Hand-tuned (the design study's C4a): Kp 2e4 N/m, Kd 150 N s/m, Kf 0.5 V/N, Ki 0.
+        """Hand-tuned (the design study's first cascade, before the tuning): Kp 2e4 N/m, Kd 150 N s/m, Kf 0.5 V/N, Ki 0.
         Meets the positioning targets but its phase margin at the plant input is below 45 deg."""
         return cls(**{**dict(kp=2e4, kd=150.0, kf=0.5), **kw})
 
@@ -170,9 +170,9 @@ class ForceCascade(FrontEndController):
     def tuned(cls, **kw) -> "ForceCascade":
         """(Kp, Kd, Kf, Ki) tuned by :func:`workbench.design.tune` on the consistent preset under
         the margin constraint; the command and report are in
-        :data:`workbench.design.presets.TUNED`."""
-        from ..design.presets import TUNED
-        return cls(**{**TUNED["force_cascade"]["params"], **kw})
+        :data:`workbench.design.presets.TUNED` (read from :mod:`workbench.controllers.tuned`)."""
+        from .tuned import tuned_params
+        return cls(**{**tuned_params("force_cascade"), **kw})
 
     @classmethod
     def adaptive(cls, params=None, *, omega_o: float | None = None, **kw) -> "ForceCascade":

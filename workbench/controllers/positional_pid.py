@@ -188,9 +188,10 @@ class PositionalPID(CompiledController, LinearPart):
         """Tuned on the nonlinear model, consistent preset, by :func:`workbench.design.tune`
         (differential evolution, pulse IAE with the overshoot and end-stop penalties, linear
         margins GM >= 6 dB, PM >= 45 deg at y0 = -90, 0, +90 mm); the command and its
-        report are in :data:`workbench.design.presets.TUNED`."""
-        from ..design.presets import TUNED
-        return cls(**{**TUNED["positional_pid"]["params"], **kw})
+        report are in :data:`workbench.design.presets.TUNED` (read from
+        :mod:`workbench.controllers.tuned`)."""
+        from .tuned import tuned_params
+        return cls(**{**tuned_params("positional_pid"), **kw})
 
     def __repr__(self):
         return (f"PositionalPID(kp={self.kp:g}, ki={self.ki:g}, kd={self.kd:g}, tf={self.tf:g}, "

@@ -178,10 +178,11 @@ class SlidingMode(FrontEndController):
 
     @classmethod
     def design(cls, **kw) -> "SlidingMode":
-        """The design study's C4b (the defaults): lam 150 1/s, K 60 N, phi 0.3 m/s,
-        lam_F 150 1/s, Fmax 240 N, friction feed-forward and hold on. Chosen by hand sweeps
-        on the consistent preset (phi 0.1-1 m/s, lam 80-250 1/s, lam_F 150-300 1/s all position
-        within 0.031 mm); it meets the positioning targets on both presets."""
+        """The sliding mode of the design study (``python -m analysis design``), the defaults:
+        lam 150 1/s, K 60 N, phi 0.3 m/s, lam_F 150 1/s, Fmax 240 N, friction feed-forward and
+        hold on. Chosen by hand sweeps on the consistent preset (phi 0.1-1 m/s, lam 80-250 1/s,
+        lam_F 150-300 1/s all position within 0.031 mm); it meets the positioning targets on
+        both presets."""
         return cls(**kw)
 
     @classmethod

@@ -124,7 +124,13 @@ class StateFeedback(FrontEndController):
 
     @classmethod
     def lqr(cls, params=None, **kw) -> "StateFeedback":
-        """:func:`workbench.design.lqr` with its default Bryson weights (the design study's C3)."""
+        """Deprecated alias of :func:`workbench.design.lqr`, the one factory of the LQR design
+        (with its default Bryson weights, the design study's LQR state feedback); a
+        DeprecationWarning says so. The controllers do not build on :mod:`workbench.design`."""
+        import warnings
+
+        warnings.warn("StateFeedback.lqr() is deprecated: use workbench.design.lqr()",
+                      DeprecationWarning, stacklevel=2)
         from ..design.statefb import lqr
         return lqr(params, **kw)
 

@@ -2,7 +2,8 @@
 
 ``PositionalPID.tuned()``, ``ForceCascade.tuned()`` and ``ForceCascade.adaptive()`` (and
 ``ADRC.design()`` once tuned) read :data:`TUNED`, which is loaded from
-``workbench/data/tuned.json``. That file is written by::
+``workbench/data/tuned.json`` (:data:`PATH`) by :mod:`workbench.controllers.tuned`, so that the
+controllers do not import this package. That file is written by::
 
     python -m workbench.design.presets              # every structure (the robust ones take
                                                     # 10-20 minutes each on 2 cores)
@@ -37,14 +38,11 @@ from __future__ import annotations
 import json
 import math
 import sys
-from pathlib import Path
+
+from ..controllers.tuned import TUNED, TUNED_PATH as PATH, load_tuned
 
 __all__ = ["TUNED", "STRUCTURES", "pid_factory", "cascade_factory", "cascade_adaptive_factory",
            "adrc_factory", "run", "PATH"]
-
-#: Where the tuned values live.
-PATH = Path(__file__).resolve().parent.parent / "data" / "tuned.json"
-
 
 def pid_factory(x, params=None):
     """PositionalPID from x = [log10 Kp [V/m], log10 Ki [V/(m s)], log10 Kd [V s/m],
@@ -163,17 +161,6 @@ def _robust_objectives():
             combined((1.0, share_failing("sine_ok")), (1.0, worst("sine_max_abs_error_p2_m")))]
 
 
-def _load() -> dict:
-    if not PATH.exists():
-        return {}
-    return json.loads(PATH.read_text())
-
-
-#: The tuned values by structure name: ``params`` (keyword arguments of the controller),
-#: ``command`` and ``report`` (:meth:`TuneResult.report`).
-TUNED = _load()
-
-
 def main(argv=None) -> int:
     from .._io import atomic_write_text
 
@@ -183,7 +170,7 @@ def main(argv=None) -> int:
         print(f"error: unknown structure {unknown[0]!r}; choose from {', '.join(STRUCTURES)}",
               file=sys.stderr)
         return 2
-    data = _load()
+    data = load_tuned(PATH)
     for name in names:
         entry = run(name, progress=lambda k, J: print(f"{name}: generation {k}, best {J:.6g}",
                                                       flush=True))
