@@ -9,6 +9,7 @@ from .base import (MEAS_NAMES, N_MEAS, PA, PB, PS, Y, CompiledController, Layout
                    position_only)
 from .compensators import CentreInverse, FrictionFeedForward, InPositionHold
 from .force_cascade import ForceCascade
+from .linear_part import LinearPart
 from .observer import ExtendedStateObserver, VelocityObserver
 from .openloop import OpenLoop
 from .pid import IncrementalPID
@@ -22,4 +23,4 @@ __all__ = ["CompiledController", "Layout", "position_only", "MEAS_NAMES", "N_MEA
            "PB", "PS", "OpenLoop", "IncrementalPID", "RBFNetwork", "RBFTunedPID",
            "PositionalPID", "StateFeedback", "ForceCascade", "SlidingMode", "CentreInverse",
            "FrictionFeedForward", "InPositionHold", "VelocityObserver", "ExtendedStateObserver",
-           "ADRC", "AdaptiveFriction", "BandHold"]
+           "ADRC", "AdaptiveFriction", "BandHold", "LinearPart"]

@@ -31,7 +31,7 @@ from .._checks import flag, number
 from .._jit import jit
 from ..model.valve import U_MAX, U_MIN
 from ..params import ServoParams
-from ._linear import LinearPart
+from .linear_part import LinearPart
 from .base import PA, PB, Y, CompiledController, Layout
 from .adaptive import (ADAPT_PARAMS, ADAPT_STATES, ADAPT_PARAM_UNITS, ADAPT_STATE_UNITS, AS_BOOST,
                        A_BOOST, A_TS, HOLD_KIND_BAND, AdaptiveFriction, BandHold, adaptive_ff,

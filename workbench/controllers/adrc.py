@@ -36,7 +36,7 @@ import numpy as np
 from .._checks import number
 from .._jit import jit
 from ._frontend import F_N, S_AD, S_N, FrontEnd, FrontEndController, S_HOLD, S_OBS, front, output
-from ._linear import matrices
+from .linear_part import matrices
 from .adaptive import AdaptiveFriction, BandHold, record_levels
 from .compensators import clip
 from .observer import OBS_STATES, ExtendedStateObserver

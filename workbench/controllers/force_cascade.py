@@ -34,7 +34,7 @@ import numpy as np
 from .._checks import number
 from .._jit import jit
 from ._frontend import F_N, S_AD, S_N, FrontEnd, FrontEndController, S_HOLD, front, output
-from ._linear import matrices
+from .linear_part import matrices
 from .adaptive import ADAPT_INTERNALS, ADAPT_UNITS, AdaptiveFriction, record_levels
 from .compensators import clip
 

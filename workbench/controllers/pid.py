@@ -32,6 +32,7 @@ from .._checks import number
 from .._jit import jit
 from ..model.valve import U_MAX, U_MIN
 from .base import Y, CompiledController, as_measurement
+from .linear_part import LinearPart, matrices
 
 __all__ = ["IncrementalPID", "pid_step"]
 
@@ -65,7 +66,7 @@ def _limits(u_min, u_max):
     return u_min, u_max
 
 
-class IncrementalPID(CompiledController):
+class IncrementalPID(CompiledController, LinearPart):
     """Incremental (velocity-form) PID, Eq. 38.
 
     Parameters
@@ -127,6 +128,31 @@ class IncrementalPID(CompiledController):
         cp = np.array([self.kp, self.ki, self.kd, self.u_min, self.u_max])
         cs = np.array([float(u0), 0.0, 0.0])
         return cp, cs
+
+    def coefficients(self):
+        """(b0, b1, b2) of C(z) = (b0 z^2 + b1 z + b2) / (z^2 - z) [V/m]: Kp + Ki + Kd,
+        -(Kp + 2 Kd), Kd (:func:`workbench.linear.pid_tf`)."""
+        kp, ki, kd = self.kp, self.ki, self.kd
+        return kp + ki + kd, -(kp + 2.0 * kd), kd
+
+    def linear_part(self, Ts: float = 1e-3):
+        """(Ac, Bc, Cc, Dc) from m = [y [m], F [N]] to u [V] at r = 0 (e = -y), without the
+        limits; state [sum_e, sum_e_prev] [m] (:func:`workbench.linear.pid_ss` is the same
+        realization with e as its input). The gains are per sample: Ts only checked.
+
+        Examples
+        --------
+        >>> Ac, Bc, Cc, Dc = IncrementalPID.table4().linear_part()
+        >>> Ac.tolist(), Bc.tolist(), Dc.tolist()
+        ([[1.0, 0.0], [1.0, 0.0]], [[-1.0, 0.0], [0.0, 0.0]], [-8.00011, 0.0])
+        """
+        number("Ts", Ts, "s", positive=True)
+        b0, b1, b2 = self.coefficients()
+
+        def f(xc, m):
+            e = -m[0]
+            return np.array([xc[0] + e, xc[0]]), (b0 + b1) * xc[0] + b2 * xc[1] + b0 * e
+        return matrices(f, 2)
 
     def to_nlsys(self, dt: float = 1e-3, name: str = "pid"):
         """The controller as a discrete python-control :class:`~control.NonlinearIOSystem`.

@@ -38,7 +38,7 @@ from .._checks import choice, number
 from .._jit import jit
 from ..model.valve import U_MAX, U_MIN
 from .base import Y, CompiledController, Layout
-from ._linear import LinearPart, matrices
+from .linear_part import LinearPart, matrices
 from .compensators import CentreInverse, FrictionFeedForward, centre_inverse, friction_ff
 from .pid import _limits
 

@@ -40,7 +40,7 @@ from ..model.valve import U_CENTRE
 from .base import Y
 from ._frontend import (F_DF, F_DR, F_N, S_AD, S_N, FrontEnd, FrontEndController, S_HOLD,
                         front, output)
-from ._linear import matrices
+from .linear_part import matrices
 from .adaptive import ADAPT_INTERNALS, ADAPT_UNITS, AdaptiveFriction, record_levels
 from .compensators import centre_inverse, clip
 

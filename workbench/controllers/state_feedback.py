@@ -23,7 +23,7 @@ from .._checks import number
 from .._jit import jit
 from ._frontend import (F_N, F_TS, F_UMAX, F_UMIN, FrontEnd, FrontEndController, S_HOLD,
                         front, output)
-from ._linear import matrices
+from .linear_part import matrices
 
 __all__ = ["StateFeedback", "state_feedback_step"]
 

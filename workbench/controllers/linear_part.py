@@ -1,4 +1,5 @@
-"""The linear part of a controller, for the frozen-gain analysis of :mod:`workbench.design`.
+"""The linear part of a controller, for the one loop analysis of :mod:`workbench.linear.loop`
+(:func:`workbench.linear.loop_analysis`, also :func:`workbench.design.loop_analysis`).
 
 A controller's *linear part* is its law with the saturation, the friction feed-forward, the
 in-position hold and the valve-centre inverse removed (on the forward side the centre inverse
@@ -46,16 +47,28 @@ def matrices(f, nxc: int, nm: int = N_LIN_MEAS):
 
 
 class LinearPart:
-    """Mixin of controllers with a linear part: ``linear_part(Ts)`` and the frozen-gain
-    analysis :meth:`loop_analysis` (:func:`workbench.design.loop_analysis`)."""
+    """Mixin (and the protocol) of controllers with a linear part: ``linear_part(Ts)`` and the
+    frozen-gain analysis :meth:`loop_analysis` (:func:`workbench.linear.loop_analysis`).
+
+    Subclasses implement :meth:`linear_part`; :class:`~workbench.IncrementalPID`,
+    :class:`~workbench.PositionalPID` and the front-end controllers
+    (:class:`~workbench.StateFeedback`, :class:`~workbench.ForceCascade`,
+    :class:`~workbench.SlidingMode`, :class:`~workbench.ADRC`) do.
+
+    Examples
+    --------
+    >>> import workbench as wb
+    >>> isinstance(wb.IncrementalPID.table4(), LinearPart)
+    True
+    """
 
     def linear_part(self, Ts: float = 1e-3):
         """(Ac, Bc, Cc, Dc): the discrete linear part at the sample time Ts [s] (module
-        :mod:`workbench.controllers._linear`)."""
-        raise NotImplementedError
+        :mod:`workbench.controllers.linear_part`)."""
+        raise NotImplementedError(f"{type(self).__name__} does not define linear_part(Ts)")
 
     def loop_analysis(self, params=None, y0=(-0.09, 0.0, 0.09), Ts: float = 1e-3):
         """Margins at the plant input and closed-loop poles on the plant linearized at the
-        positions y0 [m] (:func:`workbench.design.loop_analysis`)."""
-        from ..design.loop import loop_analysis
+        positions y0 [m] (:func:`workbench.linear.loop_analysis`)."""
+        from ..linear.loop import loop_analysis
         return loop_analysis(self, params, y0, Ts)
