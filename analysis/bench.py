@@ -44,7 +44,7 @@ import time
 
 import numpy as np
 
-from workbench.model.reference import run_scipy     # (c): the independent scipy integrator
+from workbench.model.scipy_check import run_scipy     # (c): the independent scipy integrator
 
 TITLE = "Benchmark: wb.simulate against python-control and scipy"
 

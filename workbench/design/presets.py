@@ -99,7 +99,7 @@ def _cases(sine: bool):
     from functools import partial
 
     from .. import reference
-    from .tune import pulse_objective, sine_objective
+    from .tuning import pulse_objective, sine_objective
 
     out = [(reference.pulse(), 22.0, partial(pulse_objective, w_fine=1000.0))]
     if sine:
@@ -130,7 +130,7 @@ STRUCTURES = {
 
 def run(name: str, progress=None) -> dict:
     """Tune the structure `name` of :data:`STRUCTURES`; returns its entry for the file."""
-    from .tune import tune
+    from .tuning import tune
 
     s = STRUCTURES[name]
     if s.get("over") == "corners+sine":

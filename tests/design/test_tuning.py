@@ -14,7 +14,7 @@ import pytest
 
 import workbench as wb
 from workbench.design import tune
-from workbench.design.tune import REJECTED, pulse_objective, serial, sine_objective
+from workbench.design.tuning import REJECTED, pulse_objective, serial, sine_objective
 
 BOUNDS = [(2.5, 3.3), (0.0, 2.0), (-1.0, 0.5)]
 
@@ -106,7 +106,7 @@ def test_it_says_how_many_simulations_it_ran_and_how_long_it_took():
 
 
 def test_a_failing_case_costs_failed_and_every_case_still_runs(monkeypatch):
-    tune_mod = sys.modules["workbench.design.tune"]
+    tune_mod = sys.modules["workbench.design.tuning"]
     calls = []
     real = wb.simulate
 
@@ -235,7 +235,7 @@ def test_an_engines_nan_cost_counts_as_a_failed_candidate_not_as_the_best():
 
 
 def tune_module():
-    return sys.modules["workbench.design.tune"]
+    return sys.modules["workbench.design.tuning"]
 
 
 @pytest.mark.bad_input

@@ -1,10 +1,10 @@
-"""The independent scipy integrator (workbench.model.reference) agrees with the compiled
+"""The independent scipy integrator (workbench.model.scipy_check) agrees with the compiled
 hybrid plant: the check of both integrators and of both copies of the friction guards."""
 import numpy as np
 import pytest
 
 import workbench as wb
-from workbench.model.reference import run_scipy
+from workbench.model.scipy_check import run_scipy
 
 
 @pytest.mark.parametrize("preset", ["consistent", "paper"])

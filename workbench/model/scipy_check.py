@@ -4,7 +4,7 @@
 ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-10) once per sample, with the friction-mode
 switches and the end stops as terminal events. It shares no numerical code with the compiled
 plant (:mod:`workbench.model.hybrid`): its guards are written again from Eq. 22 here, on
-purpose, so that agreement between the two (``tests/model/test_reference.py``; about 1e-9 m
+purpose, so that agreement between the two (``tests/model/test_scipy_check.py``; about 1e-9 m
 over the paper's 40 s pulse run, ``python -m analysis bench``) checks both. It is about 300x
 slower than the compiled loop.
 """
