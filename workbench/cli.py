@@ -58,7 +58,8 @@ import signal
 import sys
 import threading
 
-__all__ = ["main", "CLIError", "CLIFailure", "T_END_MAX", "TS_MAX", "MAX_RECORDED", "MAX_STEPS"]
+__all__ = ["main", "CLIError", "CLIFailure", "T_END_MAX", "TS_MAX", "MAX_RECORDED", "MAX_STEPS",
+           "STDOUT", "PLOT_FORMATS"]
 
 #: The --out value that means standard output.
 STDOUT = "-"

@@ -47,7 +47,7 @@ from .symbolic.motion import MODE_CODES
 from .symbolic.symbols import P as P_SYM
 from .symbolic.symbols import PARAMS, STATES, u
 
-__all__ = ["generate_source", "write", "GENERATED_PATH"]
+__all__ = ["generate_source", "write", "GENERATED_PATH", "PowDiff", "N_CONSTS"]
 
 GENERATED_PATH = Path(__file__).with_name("_generated.py")
 
@@ -189,6 +189,11 @@ def _side_parts(exprs_by_mode, states=STATES) -> dict:
     return dict(repl=repl, is_const=is_const, consts=consts, used_p=used_p, modes=per_mode)
 
 
+def _core_doc(doc: str) -> str:
+    """The plain form's docstring with the core form's arguments (x, s_v, p, c): no u."""
+    return doc.replace(", u [V], s_v ", ", s_v ").replace("), p.\n", "), p, c.\n", 1)
+
+
 def _side_functions(side, exprs_by_mode, doc_by_mode, states=STATES, offset=0):
     """The hot path of one valve side, split in two so the simulator pays for the parts that
     depend only on the held command and the parameters once per sample:
@@ -246,8 +251,8 @@ def _side_functions(side, exprs_by_mode, doc_by_mode, states=STATES, offset=0):
     for mode, red, need in parts["modes"]:
         lines = ["@jit(inline='always')",
                  f"def core_{side}_{mode}(x, s_v, p, c):",
-                 f'    """{doc_by_mode[mode].rstrip()}\n\n    Core form: u enters through '
-                 f'c = consts_{side}(u, p).\n    """']
+                 f'    """{_core_doc(doc_by_mode[mode]).rstrip()}\n\n    Core form: u enters '
+                 f'through c = consts_{side}(u, p).\n    """']
         lines += _unpack_lines(states, need)
         lines += _param_lines(need)
         for i, t in enumerate(consts):

@@ -71,8 +71,9 @@ from . import _metrics_compiled as _K
 
 __all__ = ["METRIC_UNITS", "EDGE_UNITS", "TrackingMetrics", "find_edges", "is_piecewise_constant",
            "iae", "itae", "rms_error", "max_abs_error", "rise_time", "time_to_band",
-           "settling_time", "overshoot", "steady_state_error", "tracking_metrics",
-           "endstop_time", "total_variation", "band_label", "edge_metrics"]
+           "settling_time", "overshoot", "steady_state_error", "tracking_metrics", "endstop_time",
+           "total_variation", "band_label", "edge_metrics", "BAND", "segment_arrays",
+           "segment_dict"]
 
 #: Units of every metric in :class:`TrackingMetrics` (``overall`` and ``segments``).
 METRIC_UNITS = dict(t_start="s", t_end="s", r="m", y_start="m", step="m", iae="m s",

@@ -35,7 +35,7 @@ from ._checks import is_number, show, unit_after, unit_label
 from ._io import atomic_write_text
 
 __all__ = ["ServoParams", "ParameterError", "ERRATA_FIELDS", "PARAM_ORDER", "RELATIONS",
-           "valve_flow", "range_text", "parameter_table"]
+           "valve_flow", "range_text", "parameter_table", "PRESETS", "GROUPS", "FIELD_GROUP"]
 
 
 class ParameterError(ValueError):

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["matrices", "LinearPart"]
+__all__ = ["matrices", "LinearPart", "N_LIN_MEAS"]
 
 #: Number of measurements of the linear part: [y, F].
 N_LIN_MEAS = 2

@@ -64,6 +64,8 @@ _CS_U1, _CS_E1, _CS_E2, _CS_Y1, _CS_KP, _CS_KI, _CS_KD = 0, 1, 2, 3, 4, 5, 6
 _CS_XC, _CS_PRIMED, _CS_X = 7, 10, 11   # xc: 3 values; x: 3 values
 _HEAD = 14
 _N_IN = 3
+#: The network input x = [du(k-1) or u(k-1), y(k-1), y(k-2)]: its entries.
+_X_U, _X_Y1, _X_Y2 = range(_N_IN)
 #: Names of the per-sample internals written by :func:`rbf_step` (units in RBFTunedPID).
 INTERNALS = ("e", "du", "kp", "ki", "kd", "ym", "jacobian", "xc1", "xc2", "xc3")
 
@@ -101,9 +103,9 @@ def rbf_step(cp, cs, r, meas, rec):
     x = cs[_CS_X:_CS_X + _N_IN]
     if cs[_CS_PRIMED] == 0.0:
         # first sample: the plant is taken to have rested at y before (y(-1) = y(-2) = y)
-        x[0] = cs[_CS_U1] if cp[_CP_XU] != 0.0 else 0.0
-        x[1] = y
-        x[2] = y
+        x[_X_U] = cs[_CS_U1] if cp[_CP_XU] != 0.0 else 0.0
+        x[_X_Y1] = y
+        x[_X_Y2] = y
         cs[_CS_Y1] = y
         cs[_CS_PRIMED] = 1.0
     # network: learn y(k) from x(k) = [du(k-1) or u(k-1), y(k-1), y(k-2)]
@@ -145,9 +147,9 @@ def rbf_step(cp, cs, r, meas, rec):
     elif u > cp[_CP_UMAX]:
         u = cp[_CP_UMAX]
     # shift the histories
-    x[0] = u if cp[_CP_XU] != 0.0 else du
-    x[1] = y
-    x[2] = cs[_CS_Y1]
+    x[_X_U] = u if cp[_CP_XU] != 0.0 else du
+    x[_X_Y1] = y
+    x[_X_Y2] = cs[_CS_Y1]
     cs[_CS_Y1] = y
     cs[_CS_XC] = n1
     cs[_CS_XC + 1] = n2

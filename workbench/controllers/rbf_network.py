@@ -27,7 +27,7 @@ from .._jit import jit
 from ..model.valve import U_CENTRE
 
 __all__ = ["RBFNetwork", "default_network_init", "net_hidden", "net_gradients", "net_learn",
-           "net_jacobian", "sq_dist"]
+           "net_jacobian", "sq_dist", "VALUE_MAX", "WIDTH_MIN"]
 
 
 # --------------------------------------------------------------------------------------------

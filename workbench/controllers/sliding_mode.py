@@ -37,7 +37,7 @@ from .._checks import integer, number
 from .._jit import jit
 from ..params import PARAM_ORDER, ServoParams
 from ..model.valve import U_CENTRE
-from .base import Y
+from .base import PA, PB, Y
 from ._frontend import (F_DF, F_DR, F_N, S_AD, S_N, FrontEnd, FrontEndController, S_HOLD,
                         front, output)
 from .linear_part import matrices
@@ -84,7 +84,7 @@ def sliding_mode_step(cp, cs, r, meas, rec):
         fstar = clip(fff + cp[MASS] * cp[LAM] * edot + cp[K] * clip(sig / cp[PHI], -1.0, 1.0),
                      -cp[FMAX], cp[FMAX])
     target = cp[LAMF] * gain * (fstar - fp)
-    z, pa, pb = meas[Y], meas[1], meas[2]
+    z, pa, pb = meas[Y], meas[PA], meas[PB]
     lo = -(U_CENTRE - fc[F_DR])
     hi = U_CENTRE - fc[F_DF]
     if force_rate(hi, z, pa, pb, vh, fc, pv) <= target:

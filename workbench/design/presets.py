@@ -42,7 +42,7 @@ import sys
 from ..controllers.tuned import TUNED, TUNED_PATH as PATH, load_tuned
 
 __all__ = ["TUNED", "STRUCTURES", "pid_factory", "cascade_factory", "cascade_adaptive_factory",
-           "adrc_factory", "run", "PATH"]
+           "adrc_factory", "run", "PATH", "main"]
 
 def pid_factory(x, params=None):
     """PositionalPID from x = [log10 Kp [V/m], log10 Ki [V/(m s)], log10 Kd [V s/m],

@@ -50,8 +50,9 @@ from .._checks import number, show
 from ..ensemble.spec import Run, Specification, callable_name
 from ..params import ServoParams
 
-__all__ = ["SPREAD", "spread", "option_cases", "corner_cases", "sine_cases", "OPTIONS", "share_failing", "quantile", "worst",
-           "combined", "default_objective", "CandidateRuns", "evaluate", "OUTPUT_BANDS"]
+__all__ = ["SPREAD", "spread", "option_cases", "corner_cases", "sine_cases", "OPTIONS",
+           "share_failing", "quantile", "worst", "combined", "default_objective", "CandidateRuns",
+           "evaluate", "OUTPUT_BANDS", "LUGRE_V_MAX"]
 
 _P0 = ServoParams.consistent()
 #: The issue's spread: field -> (lo, hi) [SI] (Fdf as a fraction of Fsfmax).

@@ -45,8 +45,9 @@ import threading
 from .._checks import integer, show
 from .outputs import run_chunk
 
-__all__ = ["LOCAL", "ENGINES", "chunk_size", "execute", "per_run_chunk", "default_workers", "DASK_TASK_S",
-           "Batches", "check_engine"]
+__all__ = ["LOCAL", "ENGINES", "chunk_size", "execute", "per_run_chunk", "default_workers",
+           "DASK_TASK_S", "Batches", "check_engine", "TASK_S", "IN_FLIGHT", "SAMPLE_S",
+           "run_seconds"]
 
 #: What ``engine="local"`` means (see ``python -m analysis bench``).
 LOCAL = "threads"

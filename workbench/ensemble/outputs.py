@@ -34,8 +34,8 @@ import numpy as np
 
 from .._checks import flag, integer, number, show
 
-__all__ = ["Outputs", "band_label", "metric_columns", "UNITS", "run_one", "run_chunk",
-           "STATUSES"]
+__all__ = ["Outputs", "band_label", "metric_columns", "UNITS", "run_one", "run_chunk", "STATUSES",
+           "segment_bounds", "reduce_arrays", "row_from", "add_extra", "reduce", "batchable"]
 
 #: Status of a run: done, stopped by the simulator (or its controller or reference factory
 #: raised an error other than ValueError/TypeError), no rest state, refused input (a

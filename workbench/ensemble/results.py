@@ -24,7 +24,8 @@ from .._checks import show
 from .._io import atomic_write_bytes, atomic_write_text
 from .outputs import UNITS, metric_columns
 
-__all__ = ["EnsembleResult", "Collector", "build_frame", "to_xarray", "save", "load", "METADATA_KEY"]
+__all__ = ["EnsembleResult", "Collector", "build_frame", "to_xarray", "save", "load",
+           "METADATA_KEY", "build_traces", "check_path"]
 
 #: Key of the attributes in a Parquet file's metadata.
 METADATA_KEY = b"workbench.ensemble"

@@ -56,7 +56,7 @@ __all__ = ["controller_source", "controller_c", "check_name", "u0_slots", "param
 #: The start commands [V] at which ``pack`` is probed for its use of u0.
 PROBE_U0 = (U_CENTRE, 5.4375, 4.3125)
 _NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,47}")
-A1 = Arr(1)
+_A1 = Arr(1)
 
 
 def check_name(name) -> str:
@@ -245,7 +245,7 @@ def controller_source(controller, name: str, Ts: float = 1e-3) -> dict:
     kernel = controller.kernel
     cp, cs, cp_u0, cs_u0 = u0_slots(controller, Ts)
     prog = Program(f"{name}__")
-    cname, ret = prog.function(kernel, (A1, A1, F64, A1, A1))
+    cname, ret = prog.function(kernel, (_A1, _A1, F64, _A1, _A1))
     if ret not in (F64, I64, BOOL):
         raise TypeError(f"{kernel.py_func.__qualname__} must return the command u [V] (a "
                         f"number), returns {ret!r}")

@@ -46,6 +46,11 @@ from ..params import ServoParams
 from ._common import _check_Ts, _gains
 from .frozen import _omega_grid, margins_from_response
 
+__all__ = ["pid_tf", "discretize", "PID_STATE_NAMES", "pid_ss", "loop_transfer", "loop_frd",
+           "closed_loop", "closed_loop_poles", "max_pole_magnitude", "gm_cell", "gm_phrase",
+           "LoopMargins", "margins", "stable_kp_range", "kp_locus", "GM_MIN_DB", "PM_MIN_DEG",
+           "Y0_DEFAULT", "plant_with_force", "MarginCheck", "LoopAnalysis", "loop_analysis"]
+
 
 def pid_tf(pid, Ts: float = 1e-3):
     """The incremental PID of Eq. 38 as a discrete transfer function e -> u.

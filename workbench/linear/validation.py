@@ -16,6 +16,8 @@ from ..controllers.pid import IncrementalPID
 from .loop import discretize, loop_transfer, pid_ss
 from .plant import linearize
 
+__all__ = ["linear_step", "kink_error", "StepComparison", "compare_step"]
+
 
 def linear_step(lin, pid, dy: float, t_end: float, Ts: float = 1e-3):
     """Linear closed-loop response to a reference step of `dy` from the rest point.

@@ -17,7 +17,7 @@ from .. import _generated
 from .._jit import specialise
 from . import friction, friction_lugre, friction_stop, friction_stribeck, hybrid
 
-__all__ = ["kernels", "BASE", "FRICTION_LAWS"]
+__all__ = ["kernels", "BASE", "FRICTION_LAWS", "model_tag"]
 
 #: Friction law name -> the module of its hybrid guards (classify, triggered, gfun templates).
 FRICTION_LAWS = {"zeroband": friction, "zeroband_stop": friction_stop,

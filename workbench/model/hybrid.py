@@ -15,7 +15,11 @@ step is integrated in the new mode. The result therefore converges as the step s
 16 switches are located per substep; a substep with more is finished in its last mode.
 
 The mode is a function of the state (:func:`classify`), so the sampled plant is a pure map
-``x(k+1) = F(x(k), u(k))``; the valve side is fixed over a sample by the held command.
+``x(k+1) = F(x(k), u(k))``. The valve side (which leak paths are open, the kink at 5 V) is set
+by the held command, and so fixed over a sample, in the paper's static valve; with the spool
+option (``ModelOptions(spool=True)``) it is set by the spool's state, which can cross 5 V
+within a sample: that crossing is located like a mode switch (``model.side_g``) and the rest
+of the step is integrated on the new side.
 """
 from __future__ import annotations
 
@@ -25,7 +29,7 @@ from .._jit import template
 from .valve import saturate
 
 __all__ = ["advance", "march", "rhs_at", "rhs_smooth", "TEMPLATES", "MAX_EVENTS", "ROOT_ITER",
-           "ROOT_TOL", "G_TOL"]
+           "ROOT_TOL", "G_TOL", "rk4", "left", "g_event"]
 
 #: Bound by specialisation: the generated model module and the friction law's guards.
 model = None

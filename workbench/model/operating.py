@@ -58,7 +58,7 @@ from ..options import ModelOptions
 from ..params import ServoParams
 from .valve import U_CENTRE
 
-__all__ = ["OperatingPoint", "operating_point", "OperatingPointError"]
+__all__ = ["OperatingPoint", "operating_point", "OperatingPointError", "A_MAX", "A_POLISH"]
 
 #: Largest opening |u - 5| [V]: the command range is 0-10 V.
 A_MAX = 5.0

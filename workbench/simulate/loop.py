@@ -31,7 +31,7 @@ from ..model.valve import U_MAX, U_MIN, saturate
 from .sensors import measure
 
 __all__ = ["run", "run_batch", "compiled_loop", "compiled_batch", "run_python", "OK",
-           "BAD_COMMAND", "BAD_STATE", "kernel_is_builtin", "COMPILE_S"]
+           "BAD_COMMAND", "BAD_STATE", "kernel_is_builtin", "COMPILE_S", "TEMPLATES", "state_ok"]
 
 #: Bound by specialisation: the generated model, its classify and advance, the controller.
 model = None
