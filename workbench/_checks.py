@@ -32,7 +32,7 @@ import numbers
 import numpy as np
 
 __all__ = ["is_number", "number", "integer", "fraction", "choice", "flag", "series", "show",
-           "in_range", "unit_label", "unit_after"]
+           "in_range", "unit_label", "unit_after", "keywords_of"]
 
 #: Longest repr of a value quoted in an error message [characters].
 MAX_SHOW = 60
@@ -288,3 +288,29 @@ def series(name: str, value, unit: str = "", *, length: int | None = None,
         if bad.size:
             raise ValueError(f"{name} must be finite, got {arr[bad[0]]} at index {bad[0]}")
     return arr
+
+
+def keywords_of(fn, kw: dict, where: str) -> dict:
+    """`kw`, checked against the keyword parameters of `fn` before the work that passes them
+    on: an unknown keyword is a TypeError naming it (as the call itself would raise, but
+    up front).
+
+    Examples
+    --------
+    >>> keywords_of(lambda a, b=1: None, {"b": 2}, "f()")
+    {'b': 2}
+    >>> keywords_of(lambda a, b=1: None, {"c": 2}, "f()")
+    Traceback (most recent call last):
+    ...
+    TypeError: f() got an unexpected keyword argument 'c'
+    """
+    import inspect
+
+    params = inspect.signature(fn).parameters
+    if any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        return kw
+    ok = {n for n, p in params.items() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+    for name in kw:
+        if name not in ok:
+            raise TypeError(f"{where} got an unexpected keyword argument {name!r}")
+    return kw

@@ -125,7 +125,28 @@ def style(**overrides):
     import matplotlib
 
     extra = {k.replace("__", "."): v for k, v in overrides.items()}
+    for key, name in zip(extra, overrides):
+        if key not in matplotlib.rcParams:
+            raise TypeError(f"style() got an unexpected keyword argument {name!r} "
+                            f"({key!r} is not a matplotlib rcParam)")
     return matplotlib.rc_context({**rc(), **extra})
+
+
+class _keywords:
+    """Context: matplotlib's AttributeError for an unknown artist property passed as a keyword
+    (``Line2D.set() got an unexpected keyword argument 'x'``) raised as the TypeError of an
+    unknown keyword, named after the workbench function `where`."""
+
+    def __init__(self, where: str):
+        self.where = where
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        if kind is AttributeError and "unexpected keyword argument" in str(exc):
+            raise TypeError(f"{self.where}: {exc}") from None
+        return False
 
 
 def subplots(nrows: int = 1, ncols: int = 1, *, size: str = "single", **kw):
@@ -135,7 +156,8 @@ def subplots(nrows: int = 1, ncols: int = 1, *, size: str = "single", **kw):
     import matplotlib.pyplot as plt
     if size not in SIZES:
         raise ValueError(f"size must be one of {', '.join(SIZES)}, got {size!r}")
-    return plt.subplots(nrows, ncols, figsize=SIZES[size], **kw)
+    with _keywords("subplots()"):
+        return plt.subplots(nrows, ncols, figsize=SIZES[size], **kw)
 
 
 def legend_outside(fig, axes=None, where: str = "lower", ncol: int | None = None, **kw):
@@ -319,7 +341,8 @@ def plot_position(res, ax=None, label="position y", ref=True, **kw):
         ax = _axes(ax)
         if ref:
             ax.plot(res.t, res.r * 1e3, "k--", lw=1, label="reference r")
-        ax.plot(res.t, res.y * 1e3, label=label, **kw)
+        with _keywords("plot_position()"):
+            ax.plot(res.t, res.y * 1e3, label=label, **kw)
         ax.set_ylabel("position [mm]")
         ax.set_xlabel("time [s]")
         ax.legend(loc="best")
@@ -331,7 +354,8 @@ def plot_command(res, ax=None, label="command u", **kw):
     from .model.valve import U_CENTRE
     with style():
         ax = _axes(ax)
-        ax.plot(res.t, res.u, label=label, **kw)
+        with _keywords("plot_command()"):
+            ax.plot(res.t, res.u, label=label, **kw)
         ax.axhline(U_CENTRE, color="k", lw=0.6, ls=":")
         ax.set_ylabel("valve command [V]")
         ax.set_xlabel("time [s]")

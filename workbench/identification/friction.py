@@ -39,11 +39,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import number, series
+from .._checks import keywords_of, number, series
 from ..simulate.sensors import SensorModel, _rng
 from ..params import ServoParams
 from ._rig import _sensor
-from .constant_pressure import constant_pressure_test
+from .constant_pressure import constant_pressure_test, steady_speed
 from .creep import CreepAnalysis, CreepTest, creeping_test
 
 __all__ = ["TABLE1_PRESSURE", "TABLE1_SPEED", "TABLE1_AREA", "TABLE2_PRINTED",
@@ -299,6 +299,7 @@ def identify_friction(params: ServoParams | None = None, sensor: SensorModel | N
     {'Fsfmax': 31.9, 'F_stop': 31.9, 'Fdf': 26.3, 'beta': 44.9}
     """
     params = ServoParams.coerce(params)
+    keywords_of(steady_speed, steady_kw, "identify_friction()")   # before the simulations
     sensor = _sensor(sensor)
     lv = series("levels", levels, min_length=2)
     if np.any(lv <= 1.0):
