@@ -27,8 +27,10 @@ def test_violation_is_zero_iff_met():
 
 
 def test_controllers_without_a_linear_part_are_refused():
-    with pytest.raises(TypeError, match="IncrementalPID has no linear part"):
-        loop_analysis(wb.IncrementalPID.table4())
+    with pytest.raises(TypeError, match="RBFTunedPID has no linear part"):
+        loop_analysis(wb.RBFTunedPID.table5())      # adaptive gains: no frozen linear law
+    with pytest.raises(TypeError, match="OpenLoop has no linear part"):
+        loop_analysis(wb.OpenLoop(5.0))
 
 
 def test_benchmark_rows_and_targets():

@@ -97,7 +97,7 @@ FRICTION_NAMES = (
     "DynamicFrictionFit", "dynamic_friction_fit", "CrawlForces", "crawl_forces",
     "CreepComparison", "friction_laws_creep", "plot_creep_comparison")
 
-__all__ = list(FRICTION_NAMES + CALIBRATION_NAMES)
+__all__ = list(FRICTION_NAMES + CALIBRATION_NAMES) + ["FRICTION_NAMES", "CALIBRATION_NAMES"]
 
 # The errors are raised across the package: give them their public home in messages.
 RigDataError.__module__ = CalibrationError.__module__ = __name__
