@@ -174,7 +174,7 @@ def consts_forward(u, p):
 def core_forward_slip(x, s_v, p, c):
     """dx/dt on the forward valve side in the slip friction mode.
 
-    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, u [V], s_v (sign of v; unused in stick), p.
+    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, s_v (sign of v; unused in stick), p, c.
     Returns dx/dt, a tuple in the units of x per second.
 
     Core form: u enters through c = consts_forward(u, p).
@@ -232,7 +232,7 @@ def f_forward_slip(x, u, s_v, p):
 def core_forward_band(x, s_v, p, c):
     """dx/dt on the forward valve side in the band friction mode.
 
-    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, u [V], s_v (sign of Fp; unused in stick), p.
+    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, s_v (sign of Fp; unused in stick), p, c.
     Returns dx/dt, a tuple in the units of x per second.
 
     Core form: u enters through c = consts_forward(u, p).
@@ -289,7 +289,7 @@ def f_forward_band(x, u, s_v, p):
 def core_forward_stick(x, s_v, p, c):
     """dx/dt on the forward valve side in the stick friction mode.
 
-    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, u [V], s_v (sign of Fp; unused in stick), p.
+    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, s_v (sign of Fp; unused in stick), p, c.
     Returns dx/dt, a tuple in the units of x per second.
 
     Core form: u enters through c = consts_forward(u, p).
@@ -639,7 +639,7 @@ def consts_reverse(u, p):
 def core_reverse_slip(x, s_v, p, c):
     """dx/dt on the reverse valve side in the slip friction mode.
 
-    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, u [V], s_v (sign of v; unused in stick), p.
+    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, s_v (sign of v; unused in stick), p, c.
     Returns dx/dt, a tuple in the units of x per second.
 
     Core form: u enters through c = consts_reverse(u, p).
@@ -697,7 +697,7 @@ def f_reverse_slip(x, u, s_v, p):
 def core_reverse_band(x, s_v, p, c):
     """dx/dt on the reverse valve side in the band friction mode.
 
-    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, u [V], s_v (sign of Fp; unused in stick), p.
+    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, s_v (sign of Fp; unused in stick), p, c.
     Returns dx/dt, a tuple in the units of x per second.
 
     Core form: u enters through c = consts_reverse(u, p).
@@ -754,7 +754,7 @@ def f_reverse_band(x, u, s_v, p):
 def core_reverse_stick(x, s_v, p, c):
     """dx/dt on the reverse valve side in the stick friction mode.
 
-    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, u [V], s_v (sign of Fp; unused in stick), p.
+    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, s_v (sign of Fp; unused in stick), p, c.
     Returns dx/dt, a tuple in the units of x per second.
 
     Core form: u enters through c = consts_reverse(u, p).
