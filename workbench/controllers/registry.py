@@ -42,6 +42,7 @@ IncrementalPID(kp=8, ki=0, kd=0)
 """
 from __future__ import annotations
 
+import importlib
 import inspect
 import tomllib
 from pathlib import Path
@@ -56,8 +57,8 @@ from .rbf import RBFTunedPID
 from .sliding_mode import SlidingMode
 from .state_feedback import StateFeedback
 
-__all__ = ["NAMES", "CLASSES", "PRESETS", "make", "from_spec", "load", "describe", "factory",
-           "catalogue"]
+__all__ = ["NAMES", "CLASSES", "PRESETS", "DESIGNED", "preset_constructor", "make", "from_spec",
+           "load", "describe", "factory", "catalogue"]
 
 #: name -> (class, preset constructor, description)
 NAMES = {
@@ -87,6 +88,18 @@ PRESETS = {
     "SlidingMode": ("design",),
     "StateFeedback": ("lqr",),
 }
+#: Presets made by a design function rather than a classmethod: (class name, preset) ->
+#: (module, function), imported when used (the design package builds on the controllers).
+DESIGNED = {("StateFeedback", "lqr"): ("workbench.design.statefb", "lqr")}
+
+
+def preset_constructor(cls, preset: str):
+    """The constructor of `cls`'s preset `preset`: its classmethod, or the design function of
+    :data:`DESIGNED` (``StateFeedback`` ``"lqr"``: :func:`workbench.design.lqr`)."""
+    where = DESIGNED.get((cls.__name__, preset))
+    if where is not None:
+        return getattr(importlib.import_module(where[0]), where[1])
+    return getattr(cls, preset)
 
 
 def describe(name: str) -> str:
@@ -132,7 +145,7 @@ def make(name: str, params=None, **overrides):
     if name not in NAMES:
         raise ValueError(f"controller must be one of {', '.join(NAMES)}, got {show(name)}")
     cls, preset, _ = NAMES[name]
-    ctor = getattr(cls, preset)
+    ctor = preset_constructor(cls, preset)
     where = f"controller {name!r}"
     if overrides and not _accepts(ctor, next(iter(overrides))):
         # a preset without arguments (IncrementalPID.table4): its settings, replaced
@@ -210,7 +223,7 @@ def factory(name: str):
             return CLASSES[name]
         cls_name, dot, preset = name.partition(".")
         if dot and preset in PRESETS.get(cls_name, ()):
-            return getattr(CLASSES[cls_name], preset)
+            return preset_constructor(CLASSES[cls_name], preset)
     raise ValueError(f"{show(name)}: not found; a controller is named from the catalogue: "
                      f"{', '.join(catalogue())}")
 
