@@ -33,6 +33,13 @@ Examples
 ([23.8, 27.7, 22.9], [84.5, 83.9, 85.4])
 >>> la.meets(), la.stable
 (True, True)
+
+The incremental PID is a controller with a linear part too: the same analysis gives the
+margins of :func:`margins` (54.0 dB, 89.7 deg for Table 4 at mid-stroke):
+
+>>> la = loop_analysis(wb.IncrementalPID.table4(), y0=0.0)
+>>> [round(g, 1) for g in la.gm_db], [round(p, 1) for p in la.pm]
+([54.0], [89.7])
 """
 from __future__ import annotations
 
