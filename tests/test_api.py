@@ -281,3 +281,15 @@ def test_the_result_names_its_states_as_its_attributes():
     assert res.state_names[:4] == ("y", "v", "pa", "pb")
     for n in res.state_names:
         assert np.array_equal(getattr(res, n), res.state(n))
+
+
+def test_the_tuned_presets_do_not_import_the_design_package():
+    """The controllers read their tuned presets themselves (workbench.controllers.tuned):
+    making them imports nothing of workbench.design, which builds on the controllers."""
+    import subprocess
+    import sys
+    code = ("import sys, workbench as wb; wb.PositionalPID.tuned(); wb.ForceCascade.tuned(); "
+            "wb.ForceCascade.adaptive(); print('workbench.design' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=600, cwd=ROOT.parent)
+    assert out.stdout == "False\n", out.stderr
