@@ -25,6 +25,7 @@ import numpy as np
 
 from .._checks import integer, number, series
 from .._jit import jit
+from ..controllers.base import PA as _M_PA, PB as _M_PB, PS as _M_PS, Y as _M_Y
 
 __all__ = ["SensorModel", "PressureSensor", "Sensors", "measure", "NoiseSource"]
 
@@ -337,6 +338,11 @@ class NoiseSource:
         return out
 
 
+#: The plant state's entries the sensors read (the first four states are always y, v, Pa, Pb:
+#: :data:`workbench.model.STATE_NAMES`).
+_X_Y, _X_PA, _X_PB = 0, 2, 3
+
+
 @jit(inline="always")
 def _quantise(x, lsb):
     return lsb * np.rint(x / lsb) if lsb > 0.0 else x
@@ -347,7 +353,7 @@ def measure(sp, ss, x, noise, k, ps, meas):
     """Fill `meas` [y m, Pa, Pb, Ps Pa] from the state tuple `x` at sample row `k` of the
     noise block; `ss` holds the pressure lags (updated in place); `ps` is the true supply
     pressure [Pa]."""
-    y = x[0]
+    y = x[_X_Y]
     if sp[_SP_POS] != 0.0:
         ymin = sp[_SP_YMIN]
         lsb = sp[_SP_LSB]
@@ -355,21 +361,21 @@ def measure(sp, ss, x, noise, k, ps, meas):
         if sp[_SP_LIN] != 0.0:
             s = 2.0 * (y - ymin) / sp[_SP_FS] - 1.0
             ya += sp[_SP_LIN] * sp[_SP_FS] * (2.0 * s * s - 1.0)
-        ya += noise[k, 0]
-        meas[0] = ymin + lsb * np.rint((ya - ymin) / lsb)
+        ya += noise[k, _M_Y]
+        meas[_M_Y] = ymin + lsb * np.rint((ya - ymin) / lsb)
     else:
-        meas[0] = y
+        meas[_M_Y] = y
     if sp[_SP_P] != 0.0:
         a = sp[_SP_PALPHA]
-        ss[0] += a * (x[2] - ss[0])
-        ss[1] += a * (x[3] - ss[1])
-        meas[1] = _quantise(ss[0] + noise[k, 1], sp[_SP_PLSB])
-        meas[2] = _quantise(ss[1] + noise[k, 2], sp[_SP_PLSB])
+        ss[0] += a * (x[_X_PA] - ss[0])
+        ss[1] += a * (x[_X_PB] - ss[1])
+        meas[_M_PA] = _quantise(ss[0] + noise[k, _M_PA], sp[_SP_PLSB])
+        meas[_M_PB] = _quantise(ss[1] + noise[k, _M_PB], sp[_SP_PLSB])
     else:
-        meas[1] = x[2]
-        meas[2] = x[3]
+        meas[_M_PA] = x[_X_PA]
+        meas[_M_PB] = x[_X_PB]
     if sp[_SP_S] != 0.0:
         ss[2] += sp[_SP_SALPHA] * (ps - ss[2])
-        meas[3] = _quantise(ss[2] + noise[k, 3], sp[_SP_SLSB])
+        meas[_M_PS] = _quantise(ss[2] + noise[k, _M_PS], sp[_SP_SLSB])
     else:
-        meas[3] = ps
+        meas[_M_PS] = ps
