@@ -14,7 +14,7 @@ def test_pressure_feedback_raises_the_crossover_at_a_good_phase_margin():
     """The notebook's point: the tuned PID crosses over near 30 rad/s with a 9 dB gain margin
     (the pneumatic resonance at 110 rad/s limits it); the LQR with pressure feedback crosses
     at ~150 rad/s with no phase crossover at mid-stroke."""
-    pid, pva = loop_analysis(wb.PositionalPID.tuned()), loop_analysis(wb.StateFeedback.lqr())
+    pid, pva = loop_analysis(wb.PositionalPID.tuned()), loop_analysis(wb.design.lqr())
     assert pid.meets() and pva.meets()
     assert max(pva.w_gc) > 3 * max(pid.w_gc)
     assert math.isinf(pva.gm_db[1])
@@ -27,8 +27,10 @@ def test_violation_is_zero_iff_met():
 
 
 def test_controllers_without_a_linear_part_are_refused():
-    with pytest.raises(TypeError, match="IncrementalPID has no linear part"):
-        loop_analysis(wb.IncrementalPID.table4())
+    with pytest.raises(TypeError, match="RBFTunedPID has no linear part"):
+        loop_analysis(wb.RBFTunedPID.table5())      # adaptive gains: no frozen linear law
+    with pytest.raises(TypeError, match="OpenLoop has no linear part"):
+        loop_analysis(wb.OpenLoop(5.0))
 
 
 def test_benchmark_rows_and_targets():

@@ -36,7 +36,7 @@ import numpy as np
 from .._checks import number
 from .._jit import jit
 from ._frontend import F_N, S_AD, S_N, FrontEnd, FrontEndController, S_HOLD, S_OBS, front, output
-from ._linear import matrices
+from .linear_part import matrices
 from .adaptive import AdaptiveFriction, BandHold, record_levels
 from .compensators import clip
 from .observer import OBS_STATES, ExtendedStateObserver
@@ -214,8 +214,8 @@ class ADRC(FrontEndController):
     def design(cls, **kw) -> "ADRC":
         """The bandwidths the robust tuning found (:data:`workbench.design.presets.TUNED`
         ``["adrc"]``, with the command that made it); the defaults where there is none."""
-        from ..design.presets import TUNED
-        return cls(**{**TUNED.get("adrc", {}).get("params", {}), **kw})
+        from .tuned import tuned_params
+        return cls(**{**tuned_params("adrc", required=False), **kw})
 
     def __repr__(self):
         return (f"ADRC(omega_c={self.omega_c:g}, omega_o={self.omega_o:g}, "

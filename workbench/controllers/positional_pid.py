@@ -38,7 +38,7 @@ from .._checks import choice, number
 from .._jit import jit
 from ..model.valve import U_MAX, U_MIN
 from .base import Y, CompiledController, Layout
-from ._linear import LinearPart, matrices
+from .linear_part import LinearPart, matrices
 from .compensators import CentreInverse, FrictionFeedForward, centre_inverse, friction_ff
 from .pid import _limits
 
@@ -188,9 +188,10 @@ class PositionalPID(CompiledController, LinearPart):
         """Tuned on the nonlinear model, consistent preset, by :func:`workbench.design.tune`
         (differential evolution, pulse IAE with the overshoot and end-stop penalties, linear
         margins GM >= 6 dB, PM >= 45 deg at y0 = -90, 0, +90 mm); the command and its
-        report are in :data:`workbench.design.presets.TUNED`."""
-        from ..design.presets import TUNED
-        return cls(**{**TUNED["positional_pid"]["params"], **kw})
+        report are in :data:`workbench.design.presets.TUNED` (read from
+        :mod:`workbench.controllers.tuned`)."""
+        from .tuned import tuned_params
+        return cls(**{**tuned_params("positional_pid"), **kw})
 
     def __repr__(self):
         return (f"PositionalPID(kp={self.kp:g}, ki={self.ki:g}, kd={self.kd:g}, tf={self.tf:g}, "

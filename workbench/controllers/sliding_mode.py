@@ -37,10 +37,10 @@ from .._checks import integer, number
 from .._jit import jit
 from ..params import PARAM_ORDER, ServoParams
 from ..model.valve import U_CENTRE
-from .base import Y
+from .base import PA, PB, Y
 from ._frontend import (F_DF, F_DR, F_N, S_AD, S_N, FrontEnd, FrontEndController, S_HOLD,
                         front, output)
-from ._linear import matrices
+from .linear_part import matrices
 from .adaptive import ADAPT_INTERNALS, ADAPT_UNITS, AdaptiveFriction, record_levels
 from .compensators import centre_inverse, clip
 
@@ -84,7 +84,7 @@ def sliding_mode_step(cp, cs, r, meas, rec):
         fstar = clip(fff + cp[MASS] * cp[LAM] * edot + cp[K] * clip(sig / cp[PHI], -1.0, 1.0),
                      -cp[FMAX], cp[FMAX])
     target = cp[LAMF] * gain * (fstar - fp)
-    z, pa, pb = meas[Y], meas[1], meas[2]
+    z, pa, pb = meas[Y], meas[PA], meas[PB]
     lo = -(U_CENTRE - fc[F_DR])
     hi = U_CENTRE - fc[F_DF]
     if force_rate(hi, z, pa, pb, vh, fc, pv) <= target:
@@ -178,10 +178,11 @@ class SlidingMode(FrontEndController):
 
     @classmethod
     def design(cls, **kw) -> "SlidingMode":
-        """The design study's C4b (the defaults): lam 150 1/s, K 60 N, phi 0.3 m/s,
-        lam_F 150 1/s, Fmax 240 N, friction feed-forward and hold on. Chosen by hand sweeps
-        on the consistent preset (phi 0.1-1 m/s, lam 80-250 1/s, lam_F 150-300 1/s all position
-        within 0.031 mm); it meets the positioning targets on both presets."""
+        """The sliding mode of the design study (``python -m analysis design``), the defaults:
+        lam 150 1/s, K 60 N, phi 0.3 m/s, lam_F 150 1/s, Fmax 240 N, friction feed-forward and
+        hold on. Chosen by hand sweeps on the consistent preset (phi 0.1-1 m/s, lam 80-250 1/s,
+        lam_F 150-300 1/s all position within 0.031 mm); it meets the positioning targets on
+        both presets."""
         return cls(**kw)
 
     @classmethod
