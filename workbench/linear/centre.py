@@ -25,7 +25,7 @@ from ..model.valve import U_CENTRE
 from ._common import _params
 
 __all__ = ["CENTRE_MODELS", "CentreComparison", "centre_rates", "centre_comparison",
-           "plot_centre_comparison"]
+           "plot_centre_comparison", "CENTRE_STYLES", "step_colors"]
 
 #: The two valve centres compared, by name.
 CENTRE_MODELS = {"paper": ModelOptions(), "continuous": ModelOptions(centre="continuous")}
