@@ -39,6 +39,7 @@ others); ``tests/test_precision.py`` builds the pieces under two kernels and com
 """
 from __future__ import annotations
 
+import csv
 import io
 import json
 import math
@@ -227,10 +228,11 @@ class FigureSet:
         buf = io.StringIO()
         for line in header.splitlines():
             buf.write(f"# {line}\n")
-        buf.write(",".join(cols) + "\n")
+        out = csv.writer(buf, lineterminator="\n")    # a field with a comma is quoted
+        out.writerow(cols)
         for r in rows:
-            buf.write(",".join("" if c not in r else f"{r[c]:.{digits}g}"
-                               if isinstance(r[c], float) else str(r[c]) for c in cols) + "\n")
+            out.writerow("" if c not in r else f"{r[c]:.{digits}g}"
+                         if isinstance(r[c], float) else str(r[c]) for c in cols)
         return self.text(name, buf.getvalue())
 
     def json(self, stem: str, obj) -> Path:

@@ -423,3 +423,23 @@ def test_readme_recommendation_follows_the_robust_set():
     quoted = json.loads((FIGURES / "robust" / "robust.json").read_text())["readme"]
     missing = {k: v for k, v in quoted.items() if str(v) not in section}
     assert not missing, missing
+
+
+def test_rows_csv_quotes_a_field_with_a_comma_and_every_committed_csv_reads_back(tmp_path):
+    """FigureSet.rows_csv writes a field holding a comma quoted (a target named "within 0.05 mm
+    from max(1 s, ...)" made the ensembles' targets.csv unreadable), and every committed CSV of
+    figures/ is a rectangle that pandas reads."""
+    import csv
+
+    import pandas as pd
+    fs = FigureSet("t", "t", root=tmp_path)
+    path = fs.rows_csv("x.csv", [dict(name="a, b", value=1.5), dict(name="c", value=2.0)],
+                       header="units: none")
+    back = pd.read_csv(path, comment="#")
+    assert back["name"].tolist() == ["a, b", "c"] and back["value"].tolist() == [1.5, 2.0]
+    assert path.read_text().splitlines()[1:] == ["name,value", '"a, b",1.5', "c,2"]
+    for f in sorted(FIGURES.glob("*/*.csv")):
+        rows = list(csv.reader(line for line in f.read_text().splitlines()
+                               if not line.startswith("#")))
+        assert len({len(r) for r in rows}) == 1, f
+        pd.read_csv(f, comment="#")
