@@ -30,7 +30,6 @@ import numpy as np
 import workbench as wb
 from workbench import linear, metrics
 import workbench.identification as ident
-from workbench.model.friction_lugre import lugre_nsub
 from workbench.options import ModelOptions
 from workbench.plotting import PALETTE
 
@@ -102,8 +101,9 @@ def _pct(v, base):
 
 # ----------------------------------------------------------------------------- helpers
 def nsub_for(params, options: ModelOptions, v_max: float = LUGRE_V_MAX) -> int:
-    """RK4 substeps of a run of model `options`: the default, or with the LuGre law as many as
-    its bristles need up to `v_max` [m/s] (:func:`workbench.model.friction_lugre.lugre_nsub`).
+    """RK4 substeps of a run of model `options`: the default, or as many as its friction law
+    needs up to `v_max` [m/s] if more (the law's ``stable_substeps``; for LuGre's bristles
+    :func:`workbench.model.friction.lugre.lugre_nsub`).
 
     Examples
     --------
@@ -113,18 +113,17 @@ def nsub_for(params, options: ModelOptions, v_max: float = LUGRE_V_MAX) -> int:
     (3, 5)
     """
     from workbench.model.plant import DEFAULT_NSUB
-    if options.friction != "lugre":
-        return DEFAULT_NSUB
-    return max(DEFAULT_NSUB, lugre_nsub(params, v_max))
+    return max(DEFAULT_NSUB, options.law.stable_substeps(params, v_max))
 
 
 def static_friction(params, options, speeds, pressure: float | None = None) -> np.ndarray:
     """The friction force [N] of model `options` sliding steadily at each of `speeds` [m/s],
     read from the generated model's right-hand side: with a pressure force ``Fp`` pushing
     the slider along (twice the larger static level, so that no law holds it),
-    ``Ff = Fp - m dv/dt``. The LuGre law is taken at its bristles' steady state
-    (``dzb/dt = 0``, found by bisection on the model's own rate). A speed inside Eq. 22's
-    zero band is taken in the band mode (the slider moving, ``0 < |v| <= Dv``).
+    ``Ff = Fp - m dv/dt``. The friction law's own states are taken at their steady state
+    (its ``settle``: LuGre's bristles at ``dzb/dt = 0``, by bisection on the model's own
+    rate). A speed inside Eq. 22's zero band is taken in the band mode (the slider moving,
+    ``0 < |v| <= Dv``).
 
     Examples
     --------
@@ -151,23 +150,7 @@ def static_friction(params, options, speeds, pressure: float | None = None) -> n
         for name, value in (("Pla", x[2]), ("Plb", x[3])):
             if name in names:
                 x[names.index(name)] = value
-        if "zb" in names:
-            k = names.index("zb")
-            hi = 2.0 * max(params.Fs, params.Fsfmax) / params.sigma0
-            lo, up = -hi, hi
-
-            def rate(z):
-                x[k] = z
-                return plant.rhs(x, op.u)[k]
-            r_lo = rate(lo)
-            for _ in range(200):
-                mid = 0.5 * (lo + up)
-                r_mid = rate(mid)
-                if (r_mid > 0) == (r_lo > 0):
-                    lo, r_lo = mid, r_mid
-                else:
-                    up = mid
-            x[k] = 0.5 * (lo + up)
+        x = plant.law.settle(plant, x, op.u)      # the law's own states (LuGre's zb)
         out.append(fp - params.mass * plant.rhs(x, op.u)[1])
     return np.array(out)
 

@@ -30,7 +30,7 @@ N_DERIVED = 18
 #: The model options this module implements, and their short name.
 OPTIONS = {'spool': False, 'heat': 'adiabatic', 'lines': False, 'centre': 'paper', 'friction': 'zeroband'}
 MODEL_TAG = 'base'
-#: The friction law (its hybrid guards: workbench.model.compiled.FRICTION_LAWS).
+#: The friction law (workbench.model.friction.get_law(FRICTION): its guards, checks, ...).
 FRICTION = 'zeroband'
 #: The friction-mode codes its guards assign, and the index of its state (-1: none).
 FRICTION_MODES = ('stick', 'band', 'slip', 'endstop')
@@ -40,6 +40,11 @@ FRICTION_STATE = -1
 STATE_NAMES = ('y', 'v', 'Pa', 'Pb')
 STATE_UNITS = ('m', 'm/s', 'Pa', 'Pa')
 NX = 4
+#: The index of each state in x (X_<NAME> for the state named <name>).
+X_Y = 0
+X_V = 1
+X_PA = 2
+X_PB = 3
 #: Whether a state (not the held command) sets the valve side, and which.
 SIDE_FROM_STATE = False
 SIDE_STATE = -1
@@ -174,10 +179,9 @@ def consts_forward(u, p):
 def core_forward_slip(x, s_v, p, c):
     """dx/dt on the forward valve side in the slip friction mode.
 
-    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, u [V], s_v (sign of v; unused in stick), p.
+    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, s_v (sign of v; unused in stick), p, c = consts_forward(u, p)
+    (the per-sample constants of the held command u [V]).
     Returns dx/dt, a tuple in the units of x per second.
-
-    Core form: u enters through c = consts_forward(u, p).
     """
     y, v, P_a, P_b = x[0], x[1], x[2], x[3]
     R = p[0]  # R
@@ -232,10 +236,9 @@ def f_forward_slip(x, u, s_v, p):
 def core_forward_band(x, s_v, p, c):
     """dx/dt on the forward valve side in the band friction mode.
 
-    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, u [V], s_v (sign of Fp; unused in stick), p.
+    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, s_v (sign of Fp; unused in stick), p, c = consts_forward(u, p)
+    (the per-sample constants of the held command u [V]).
     Returns dx/dt, a tuple in the units of x per second.
-
-    Core form: u enters through c = consts_forward(u, p).
     """
     y, v, P_a, P_b = x[0], x[1], x[2], x[3]
     R = p[0]  # R
@@ -289,10 +292,9 @@ def f_forward_band(x, u, s_v, p):
 def core_forward_stick(x, s_v, p, c):
     """dx/dt on the forward valve side in the stick friction mode.
 
-    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, u [V], s_v (sign of Fp; unused in stick), p.
+    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, s_v (sign of Fp; unused in stick), p, c = consts_forward(u, p)
+    (the per-sample constants of the held command u [V]).
     Returns dx/dt, a tuple in the units of x per second.
-
-    Core form: u enters through c = consts_forward(u, p).
     """
     y, P_a, P_b = x[0], x[2], x[3]
     kappa = p[1]  # kappa
@@ -639,10 +641,9 @@ def consts_reverse(u, p):
 def core_reverse_slip(x, s_v, p, c):
     """dx/dt on the reverse valve side in the slip friction mode.
 
-    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, u [V], s_v (sign of v; unused in stick), p.
+    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, s_v (sign of v; unused in stick), p, c = consts_reverse(u, p)
+    (the per-sample constants of the held command u [V]).
     Returns dx/dt, a tuple in the units of x per second.
-
-    Core form: u enters through c = consts_reverse(u, p).
     """
     y, v, P_a, P_b = x[0], x[1], x[2], x[3]
     R = p[0]  # R
@@ -697,10 +698,9 @@ def f_reverse_slip(x, u, s_v, p):
 def core_reverse_band(x, s_v, p, c):
     """dx/dt on the reverse valve side in the band friction mode.
 
-    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, u [V], s_v (sign of Fp; unused in stick), p.
+    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, s_v (sign of Fp; unused in stick), p, c = consts_reverse(u, p)
+    (the per-sample constants of the held command u [V]).
     Returns dx/dt, a tuple in the units of x per second.
-
-    Core form: u enters through c = consts_reverse(u, p).
     """
     y, v, P_a, P_b = x[0], x[1], x[2], x[3]
     R = p[0]  # R
@@ -754,10 +754,9 @@ def f_reverse_band(x, u, s_v, p):
 def core_reverse_stick(x, s_v, p, c):
     """dx/dt on the reverse valve side in the stick friction mode.
 
-    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, u [V], s_v (sign of Fp; unused in stick), p.
+    Arguments: x = (y [m], v [m/s], Pa [Pa], Pb [Pa]) a tuple, s_v (sign of Fp; unused in stick), p, c = consts_reverse(u, p)
+    (the per-sample constants of the held command u [V]).
     Returns dx/dt, a tuple in the units of x per second.
-
-    Core form: u enters through c = consts_reverse(u, p).
     """
     y, P_a, P_b = x[0], x[2], x[3]
     kappa = p[1]  # kappa

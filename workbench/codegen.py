@@ -7,13 +7,19 @@ test suite regenerates it and fails when it is out of date. Regenerate with::
 
     python -m workbench.codegen
 
-Every generated function lists its argument order in its docstring; ``p`` is always the
-parameter vector of :meth:`workbench.ServoParams.vector` (order :data:`PARAM_ORDER`).
+Every generated function lists its arguments, in order, in its docstring; ``x`` is the state
+tuple (``STATE_NAMES``), ``u`` the held command [V], ``s_v`` the sign the friction mode uses,
+``c`` the per-sample constants (``consts``) and ``p`` the parameter vector of
+:meth:`workbench.ServoParams.vector` (order :data:`PARAM_ORDER`), possibly followed by the
+``N_DERIVED`` constants of the parameters alone (``derived``).
 
 What the generated module provides to the rest of the package (its interface)
 -----------------------------------------------------------------------------
 * ``STATE_NAMES``, ``STATE_UNITS``, ``NX``: the state vector; the first four are always
   ``y, v, Pa, Pb`` (position, velocity, chamber pressures), model options append to it;
+* ``X_<NAME>``: the index of every state in the state vector (``X_Y, X_V, X_PA, X_PB`` in every
+  model, then e.g. ``X_UV``, ``X_ZB``; :func:`state_index_names`): the templates of the
+  integrator and the friction guards index the state by these, never by a bare number;
 * ``I_<param>``: the index of every parameter in ``p`` (e.g. ``I_A``, ``I_Fsfmax``);
 * ``STICK, BAND, SLIP, ENDSTOP`` and ``MODE_NAMES``: the friction-mode codes (every law
   shares them); ``FRICTION`` (the law), ``FRICTION_MODES`` (the codes its guards assign),
@@ -47,7 +53,7 @@ from .symbolic.motion import MODE_CODES
 from .symbolic.symbols import P as P_SYM
 from .symbolic.symbols import PARAMS, STATES, u
 
-__all__ = ["generate_source", "write", "GENERATED_PATH"]
+__all__ = ["generate_source", "write", "GENERATED_PATH", "state_index_names", "N_CONSTS"]
 
 GENERATED_PATH = Path(__file__).with_name("_generated.py")
 
@@ -195,6 +201,8 @@ def _side_functions(side, exprs_by_mode, doc_by_mode, states=STATES, offset=0):
 
     * ``consts_<side>(u, p)``: those subexpressions, as a tuple of :data:`N_CONSTS` floats;
     * ``core_<side>_<mode>(x, s_v, p, c)``: dx/dt from the state tuple and the constants;
+      its docstring lists exactly these arguments (`doc_by_mode`: mode -> (summary, the
+      state's description, what s_v is, the returns), written into both signatures);
     * ``f_<side>_<mode>(x, u, s_v, p)``: the plain form, the two composed;
     * ``derived_<side>(p)``: the subexpressions that depend on the parameters alone (powers
       of kappa, the critical flow function, ...), which ``consts_<side>`` reads from
@@ -246,8 +254,9 @@ def _side_functions(side, exprs_by_mode, doc_by_mode, states=STATES, offset=0):
     for mode, red, need in parts["modes"]:
         lines = ["@jit(inline='always')",
                  f"def core_{side}_{mode}(x, s_v, p, c):",
-                 f'    """{doc_by_mode[mode].rstrip()}\n\n    Core form: u enters through '
-                 f'c = consts_{side}(u, p).\n    """']
+                 f'    """{doc_by_mode[mode][0]}\n\n    Arguments: {doc_by_mode[mode][1]}, s_v '
+                 f'({doc_by_mode[mode][2]}), p, c = consts_{side}(u, p)\n    (the per-sample '
+                 f'constants of the held command u [V]).\n    {doc_by_mode[mode][3]}\n    """']
         lines += _unpack_lines(states, need)
         lines += _param_lines(need)
         for i, t in enumerate(consts):
@@ -261,7 +270,8 @@ def _side_functions(side, exprs_by_mode, doc_by_mode, states=STATES, offset=0):
         out.append("\n".join([
             "@jit(inline='always')",
             f"def f_{side}_{mode}(x, u, s_v, p):",
-            f'    """{doc_by_mode[mode]}"""',
+            f'    """{doc_by_mode[mode][0]}\n\n    Arguments: {doc_by_mode[mode][1]}, u [V], '
+            f's_v ({doc_by_mode[mode][2]}), p.\n    {doc_by_mode[mode][3]}\n    """',
             f"    return core_{side}_{mode}(x, s_v, p, consts_{side}(u, p))"]))
     return out, len(pconst)
 
@@ -382,6 +392,21 @@ def _state_helpers_source(nx: int) -> str:
         f"    return ({', '.join(f'a[{i}]' for i in idx)}{',' if nx == 1 else ''})"])
 
 
+def state_index_names(names) -> tuple:
+    """The names of the state indices the generated module defines: ``X_`` and the state's
+    name in capitals (``X_Y, X_V, X_PA, X_PB``, then the options' states, e.g. ``X_ZB``).
+
+    Examples
+    --------
+    >>> state_index_names(("y", "v", "Pa", "Pb", "zb"))
+    ('X_Y', 'X_V', 'X_PA', 'X_PB', 'X_ZB')
+    """
+    out = tuple(f"X_{n.upper()}" for n in names)
+    if len(set(out)) != len(out):
+        raise ValueError(f"state names {names} give repeated indices {out}")
+    return out
+
+
 def generate_source(options=None) -> str:
     """The full text of the generated model module (deterministic): the base model
     (``_generated.py``) or a combination of model options (:class:`workbench.ModelOptions`;
@@ -392,7 +417,6 @@ def generate_source(options=None) -> str:
     states = d.states
     nx = len(states)
     modes = tuple(d.f_all[SIDES[0]])           # the friction law's generated modes
-    from .symbolic.friction_laws import LAW_MODES
     porder = ", ".join(PARAM_ORDER)
     title = ("Numeric model generated from workbench.symbolic by workbench.codegen."
              if options.is_base else
@@ -432,16 +456,18 @@ def generate_source(options=None) -> str:
         "#: The model options this module implements, and their short name.",
         f"OPTIONS = {options.as_dict()!r}",
         f"MODEL_TAG = {options.tag!r}",
-        "#: The friction law (its hybrid guards: workbench.model.compiled.FRICTION_LAWS).",
+        "#: The friction law (workbench.model.friction.get_law(FRICTION): its guards, checks, ...).",
         f"FRICTION = {options.friction!r}",
         "#: The friction-mode codes its guards assign, and the index of its state (-1: none).",
-        f"FRICTION_MODES = {LAW_MODES[options.friction]!r}",
+        f"FRICTION_MODES = {d.law.modes!r}",
         f"FRICTION_STATE = {d.friction_state if d.friction_state is not None else -1}",
         "",
         "#: The state vector: names, units, length.",
         f"STATE_NAMES = {tuple(d.state_names)!r}",
         f"STATE_UNITS = {tuple(d.state_units)!r}",
         f"NX = {nx}",
+        "#: The index of each state in x (X_<NAME> for the state named <name>).",
+    ] + [f"{n} = {i}" for i, n in enumerate(state_index_names(d.state_names))] + [
         "#: Whether a state (not the held command) sets the valve side, and which.",
         f"SIDE_FROM_STATE = {d.side_state is not None}",
         f"SIDE_STATE = {d.side_state if d.side_state is not None else -1}",
@@ -458,10 +484,9 @@ def generate_source(options=None) -> str:
             " a tuple")
     counts = []
     for side in SIDES:
-        docs = {mode: (f"dx/dt on the {side} valve side in the {mode} friction mode.\n\n"
-                       f"    Arguments: {xdoc}, u [V], s_v "
-                       f"(sign of {'v' if mode == 'slip' else 'Fp'}; unused in stick), p.\n"
-                       f"    Returns dx/dt, a tuple in the units of x per second.\n    ")
+        docs = {mode: (f"dx/dt on the {side} valve side in the {mode} friction mode.", xdoc,
+                       f"sign of {'v' if mode == 'slip' else 'Fp'}; unused in stick",
+                       "Returns dx/dt, a tuple in the units of x per second.")
                 for mode in modes}
         srcs, n_derived = _side_functions(side, {m: list(d.f_all[side][m]) for m in modes},
                                           docs, states, offset=sum(counts))

@@ -127,7 +127,7 @@ class ServoParams:
         0.887 m/s, it creeps in crawls (stick-slip) as Figs. 9-10 show (a softer 0.25 mm
         creeps smoothly), and RK4's default 1/3 ms substep is stable up to 0.48 m/s: enough
         for the closed loop and the creeping test, not for Table 1's 0.61 m/s (4 substeps;
-        :func:`workbench.model.friction_lugre.lugre_nsub`).
+        :func:`workbench.model.friction.lugre.lugre_nsub`).
     F_stop : float
         The sliding force inside the zero band of the friction law ``"zeroband_stop"`` [N]:
         Sec. 3.1's minimum sliding friction, 0.045 MPa x A = 22.089 N (Fig. 10's crawl ends).

@@ -14,7 +14,7 @@ import pytest
 
 import workbench as wb
 from workbench.export import fmu, fmu_sources
-from workbench.export._fmucode import OPTION_RELATIONS, relations
+from workbench.export._fmucode import relations
 from workbench.params import RELATIONS
 
 from .conftest import requires_cc
@@ -275,7 +275,8 @@ def test_the_fmus_relations_are_the_python_checks():
     for options in (wb.ModelOptions(), wb.ModelOptions(heat="polytropic"),
                     wb.ModelOptions(friction="zeroband_stop")):
         rels = relations(options)
-        expected = len(RELATIONS) + sum(getattr(options, o) == v for o, v in OPTION_RELATIONS)
+        # the chamber law's n_poly <= kappa, the friction law's F_stop <= Fsfmax
+        expected = len(RELATIONS) + {"base": 0, "polytropic": 1, "zeroband_stop": 1}[options.tag]
         assert len(rels) == expected
         for name, op, other, before, after in rels:
             w = getattr(base, other)
@@ -290,12 +291,12 @@ def test_the_fmus_relations_are_the_python_checks():
 def test_a_model_whose_law_leaves_the_subset_names_the_model_and_the_construct(monkeypatch):
     """A friction law's guard written outside the subset (here: an exception) is refused with
     the model options and the construct, the function and the line."""
-    from workbench.model import friction_stribeck
+    from workbench.model.friction import stribeck
 
     def gfun(x, mode, s, p):
         raise RuntimeError("not exportable")
     gfun._jit_options = {}
-    monkeypatch.setattr(friction_stribeck, "gfun", gfun)
+    monkeypatch.setattr(stribeck, "gfun", gfun)
     from workbench.model import compiled
     monkeypatch.setattr(compiled, "_MEMO", {})
     with pytest.raises(TypeError, match=r"the model 'stribeck' .* cannot be exported: cannot "

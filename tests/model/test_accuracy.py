@@ -118,9 +118,8 @@ def test_simulate_with_a_budget_records_it_and_the_substeps_it_chose():
 def test_a_model_option_takes_its_friction_laws_advice():
     """LuGre's bristles need more substeps for stability than the probe's error asks for."""
     plant = wb.Plant(model={"friction": "lugre"})
-    from workbench.model.friction_lugre import nsub_advice
     _, vmax = probe_error(plant, 1e-3, 4)
-    assert substeps(plant, 1e-3, 1e-6) >= nsub_advice(plant.params, vmax, 1e-3) > 1
+    assert substeps(plant, 1e-3, 1e-6) >= plant.law.nsub_advice(plant.params, vmax, 1e-3) > 1
 
 
 @pytest.mark.bad_input

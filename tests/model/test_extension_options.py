@@ -8,7 +8,8 @@ import sympy as sp
 import workbench as wb
 from workbench import _generated
 from workbench.model import variants
-from workbench.model.compiled import BASE, FRICTION_LAWS
+from workbench.model.compiled import BASE
+from workbench.model.friction import LAWS
 from workbench.options import ModelOptions
 from workbench.params import ParameterError
 from workbench.symbolic.symbols import PARAMS, u
@@ -64,10 +65,10 @@ def test_tags():
 
 @pytest.mark.parametrize("opts", VARIANTS, ids=lambda o: o.tag)
 def test_variant_declares_its_law_and_modes(opts):
-    """The generated module names its friction law (which FRICTION_LAWS maps to its guards),
+    """The generated module names its friction law (which the registry maps to its guards),
     the friction-mode codes its guards assign, and generates only the modes it has."""
     mod = variants.module(opts)
-    assert mod.FRICTION == opts.friction and mod.FRICTION in FRICTION_LAWS
+    assert mod.FRICTION == opts.friction and mod.FRICTION in LAWS
     want = {"zeroband": ("slip", "band", "stick"), "zeroband_stop": ("slip", "band", "stick"),
             "stribeck": ("slip", "stick"), "lugre": ("slip", "stick")}[opts.friction]
     assert mod.MODES == want

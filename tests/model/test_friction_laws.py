@@ -11,8 +11,8 @@ import sympy as sp
 import workbench as wb
 import workbench.identification as ident
 from workbench.model import BAND, ENDSTOP, SLIP, STICK
-from workbench.model.friction_common import V_ZERO
-from workbench.model.friction_lugre import lugre_nsub
+from workbench.model.friction.common import V_ZERO
+from workbench.model.friction.lugre import lugre_nsub
 from workbench.symbolic.friction_laws import (derive_lugre, stribeck_law, zeroband_stop_law)
 
 P = wb.ServoParams.consistent()
@@ -266,7 +266,7 @@ def test_lugre_rk4_step_limit():
     (0.52 m/s; where exactly moves with every parameter), no blow-up, and simulate warns
     (SubstepWarning, asking for 5 = lugre_nsub at the peak with its 10 % margin); with 5 it
     runs at 0.638 m/s without a warning."""
-    from workbench.model.friction_lugre import SubstepWarning
+    from workbench.model.friction.lugre import SubstepWarning
     h = 1e-3 / 3
     g = P.Fc + (P.Fs - P.Fc) * math.exp(-(0.125 / P.vs) ** 2)
     assert P.sigma0 * 0.125 / g * h == pytest.approx(0.72, abs=0.01)

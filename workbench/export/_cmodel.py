@@ -102,7 +102,8 @@ def _cache_file(options) -> Path:
     base = _numba_cache.cache_dir()
     root = Path(base).parent / "export" if base else Path(tempfile.gettempdir()) / \
         "workbench-export"
-    return root / _sources_key() / f"model_{options.tag.replace('-', '_')}.c"
+    from ..model.variants import file_stem
+    return root / _sources_key() / f"{file_stem(options)}.c"
 
 
 _SEP = "\n/* ---- */\n"

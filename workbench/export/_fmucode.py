@@ -26,35 +26,25 @@ from ..params import RELATIONS, PARAM_ORDER, ServoParams
 from .translate import literal
 
 __all__ = ["VR_U", "VR_X", "VR_P", "VR_X0", "VR_TS", "VR_MODE", "VR_EVENTS", "VR_NSUB",
-           "OPTION_RELATIONS", "config_h", "model_c", "relations"]
+           "config_h", "model_c", "relations"]
 
 #: (the value references are model_io.c's too)
 
 VR_U, VR_X, VR_P, VR_X0, VR_TS = 0, 1, 100, 200, 300
 VR_MODE, VR_EVENTS, VR_NSUB = 400, 401, 402
 
-#: The relations a model option adds to :data:`workbench.params.RELATIONS` (checked by
-#: :meth:`workbench.ModelOptions.check_params` and the friction law's ``check_params``):
-#: (option, value) -> (field, operator, other field, message after the bound).
-OPTION_RELATIONS = {
-    ("heat", "polytropic"): ("n_poly", "<=", "kappa",
-                             " for heat='polytropic' (1 is isothermal, kappa adiabatic)"),
-    ("friction", "zeroband_stop"): ("F_stop", "<=", "Fsfmax", " N for friction='zeroband_stop'"),
-}
-_NEG = {">": "<=", "<": ">=", "<=": ">", ">=": "<"}
-
-
 def relations(options) -> list:
     """(field, operator, other, text before the bound, text after it) of every relation the
-    parameters of a model with `options` must satisfy, as its checks word them."""
+    parameters of a model with `options` must satisfy, as its checks word them: those of
+    :data:`workbench.params.RELATIONS` and what the options add
+    (:meth:`workbench.ModelOptions.relations`: the chamber law's, the friction law's)."""
     out = []
     for name, op, other, words, note in RELATIONS:
         unit = ServoParams.describe(other)["unit"]
         out.append((name, op, other, f"{name} must be {words or op} {other} = ",
                     f" {unit}{note}"))
-    for (opt, value), (name, op, other, note) in OPTION_RELATIONS.items():
-        if getattr(options, opt) == value:
-            out.append((name, op, other, f"{name} must be {op} {other} = ", note))
+    for name, op, other, note in options.relations():
+        out.append((name, op, other, f"{name} must be {op} {other} = ", note))
     return out
 
 

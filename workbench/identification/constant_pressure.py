@@ -76,7 +76,7 @@ def constant_pressure_test(params: ServoParams | None = None, dp: float = 7e4,
     model : ModelOptions or dict, optional
         The model to run it on (:class:`workbench.ModelOptions`; default the paper's); the
         states it adds start at rest. The LuGre law at Table 1's speeds needs ``nsub >= 4``
-        (:func:`workbench.model.friction_lugre.lugre_nsub`).
+        (:func:`workbench.model.friction.lugre.lugre_nsub`).
 
     Returns
     -------

@@ -24,7 +24,7 @@ the law creeps in crawls, as Figs. 9-10 show; with x_ps = 0.25 mm it creeps smoo
 damping ratio from 0.1 to 1). The stiffness also sets the RK4 substep the law needs: the
 bristles relax in sliding at ``sigma0 |v| / g(v)``, and the default 1/3 ms substep is stable
 up to ``2.785 Fc / (sigma0 h)`` = 0.48 m/s; Table 1's 0.61 m/s needs 4 substeps
-(:func:`workbench.model.friction_lugre.lugre_nsub`).
+(:func:`workbench.model.friction.lugre.lugre_nsub`).
 
 The creeping test under each law (:func:`friction_laws_creep`)
 ------------------------------------------------------------

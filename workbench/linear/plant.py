@@ -8,15 +8,20 @@ import numpy as np
 
 from .. import _checks
 from .. import _generated as g
+from ..model.friction import LAWS
 from ..model.operating import OperatingPoint, operating_point
+from ..model.plant import X_PA, X_PB, X_V, X_Y
 from ..model.valve import U_CENTRE
+from ..model.variants import module as model_module
 from ..params import ServoParams
 from ._common import REST_TOL, _check_side, _params
 
+__all__ = ["linearize", "natural_frequency_estimate", "MODE_KINDS", "Mode", "modes",
+           "PlantStructure", "structure", "sweep", "viscous_only"]
 
 #: Entries of the Jacobian [df/dx | df/du] that vanish at every rest point: d(dPa/dt)/dy and
 #: d(dPb/dt)/dy (see :func:`linearize`).
-_ZERO_AT_REST = (np.array([2, 3]), np.array([0, 0]))
+_ZERO_AT_REST = (np.array([X_PA, X_PB]), np.array([X_Y, X_Y]))
 
 
 def linearize(params: ServoParams | None = None, op=0.0, side: str | None = None, *,
@@ -102,12 +107,11 @@ def linearize(params: ServoParams | None = None, op=0.0, side: str | None = None
         raise TypeError(f"op must be an OperatingPoint or a position y0 [m], got "
                         f"{type(op).__name__}")
     rest_tol = _checks.number("rest_tol", rest_tol, positive=True)
-    from ..model.variants import module as model_module
     gen = model_module(op.options)
     if x.shape != (gen.NX,) or not np.all(np.isfinite(x)):
         raise ValueError(f"op.x must be a finite state [{', '.join(gen.STATE_NAMES)}], got "
                          f"{x.tolist()}")
-    y0, v0, pa, pb = x[:4]
+    y0, v0, pa, pb = x[X_Y], x[X_V], x[X_PA], x[X_PB]
     if abs(y0) >= params.y_max:
         raise ValueError(f"y0 must be inside the stroke (-{params.y_max:g}, {params.y_max:g}) "
                          f"m, got {y0}")
@@ -127,10 +131,10 @@ def linearize(params: ServoParams | None = None, op=0.0, side: str | None = None
     if abs(pa - pb) > scale:
         raise ValueError(f"op is not at rest: Pa - Pb = {pa - pb:.6g} Pa unbalanced (net force "
                          f"{params.A * (pa - pb):.4g} N; tolerance {scale:.3g} Pa)")
-    if abs(d[2]) > scale or abs(d[3]) > scale:
+    if abs(d[X_PA]) > scale or abs(d[X_PB]) > scale:
         raise ValueError(f"op is not at rest: the valve flows do not balance, dPa/dt = "
-                         f"{d[2]:.6g} Pa/s, dPb/dt = {d[3]:.6g} Pa/s (tolerance {scale:.3g} "
-                         f"Pa/s); compute it with operating_point()")
+                         f"{d[X_PA]:.6g} Pa/s, dPb/dt = {d[X_PB]:.6g} Pa/s (tolerance "
+                         f"{scale:.3g} Pa/s); compute it with operating_point()")
     jac = gen.jac_forward if side == "forward" else gen.jac_reverse
     J = np.array(jac(gen.as_state(x), u, 0.0, p))
     # Structural zeros at rest. The position enters the chamber equations (Eq. 35) only
@@ -147,13 +151,13 @@ def linearize(params: ServoParams | None = None, op=0.0, side: str | None = None
     # the added states' rest values, rest_state(y0, P, u)), so f(rest(y0)) = 0 for every y0
     # and its derivative along y0, the column df/dy, vanishes there (the chamber temperatures'
     # rows, e.g., depend on y through the volume and the wall area, times terms that vanish).
-    J[4:gen.NX, 0] = 0.0
+    J[4:gen.NX, X_Y] = 0.0
     name = f"servo_{side}_y0={round(y0 * 1e6):+d}um"
     if not op.options.is_base:
         name += f"_{op.options.tag}"
     nx = gen.NX
     C = np.zeros((1, nx))
-    C[0, 0] = 1.0
+    C[0, X_Y] = 1.0
     lin = ct.ss(J[:, :nx], J[:, nx:nx + 1], C, [[0.0]], inputs=["u"], outputs=["y"],
                 states=list(gen.STATE_NAMES), name=name)
     lin.side = side
@@ -170,8 +174,10 @@ def natural_frequency_estimate(params: ServoParams, op: OperatingPoint) -> float
     left out. The model options of ``op`` (:attr:`OperatingPoint.options`) enter as their
     physics says: ``heat="polytropic"`` puts ``n_poly`` in place of kappa; ``lines=True`` adds
     each line's volume ``pi D^2 L / 4`` to its chamber's (below the line mode the line is part
-    of the chamber); ``friction="lugre"`` adds the bristle stiffness ``sigma0`` [N/m] to the
-    pneumatic one (at rest the slider sits on its bristles: the pair is the bristle mode).
+    of the chamber); the friction law adds its stiffness at rest to the pneumatic one
+    (:meth:`FrictionLaw.rest_stiffness <workbench.model.friction.FrictionLaw.rest_stiffness>`:
+    ``sigma0`` [N/m] for ``friction="lugre"``, whose slider sits on its bristles at rest: the
+    pair is the bristle mode; 0 for the hybrid laws).
     The spool, the wall heat exchange (whose thermal poles are far slower) and the continuous
     centre change nothing in the formula (the centre moves the rest pressures).
 
@@ -198,7 +204,8 @@ def natural_frequency_estimate(params: ServoParams, op: OperatingPoint) -> float
     104.6
     """
     params = _params(params)
-    y0, _, pa, pb = np.asarray(op.x, dtype=float)[:4]
+    x = np.asarray(op.x, dtype=float)
+    y0, pa, pb = x[X_Y], x[X_PA], x[X_PB]
     va, vb = g.volumes(y0, params.vector())
     options = getattr(op, "options", None)
     if options is None or options.is_base:
@@ -208,8 +215,7 @@ def natural_frequency_estimate(params: ServoParams, op: OperatingPoint) -> float
         vl = math.pi * params.line_diameter ** 2 * params.line_length / 4.0
         va, vb = va + vl, vb + vl
     stiffness = n * params.A ** 2 * (pa / va + pb / vb)                      # [N/m]
-    if options.friction == "lugre":
-        stiffness += params.sigma0
+    stiffness += options.law.rest_stiffness(params)            # the law's, at rest [N/m]
     return math.sqrt(stiffness / params.mass)
 
 
@@ -269,7 +275,8 @@ def modes(lin) -> tuple:
     as their sum and difference (the mean pressure and the force). A mode is named after the
     group that takes the largest share: ``integrator`` (the pole at 0); ``mean pressure``;
     the slider's oscillation, ``pneumatic`` when the pressure difference drives it or
-    ``bristle`` when the LuGre bristle state does (``pressure difference`` when the slider
+    ``bristle`` when a friction law's own state does (its ``slider_states``: the LuGre
+    bristles) (``pressure difference`` when the slider
     does not take part, as with the LuGre law at rest); ``spool``; ``thermal``; ``line``
     (:data:`MODE_KINDS`).
 
@@ -307,6 +314,9 @@ def modes(lin) -> tuple:
     part = part / part.sum(axis=0)
     labels = names[:2] + ["Pa+Pb", "Pa-Pb"] + names[4:]
     scale = max(1.0, float(np.max(np.abs(ev))))
+    # the friction laws' states that move with the slider (LuGre's zb): FrictionLaw.slider_states
+    slider = tuple(dict.fromkeys(st for law in LAWS.values() for st in law.slider_states
+                                 if st in names))
     done, out = set(), []
     for i in np.argsort(np.abs(ev), kind="stable"):
         if i in done:
@@ -326,21 +336,21 @@ def modes(lin) -> tuple:
         share = dict(zip(labels, (float(x) for x in p)))
         w = float(abs(lam))
         zeta = float(-lam.real / w) if w > 0 else math.nan
-        out.append(Mode(_kind(share, w, scale), poles, w, zeta, share))
+        out.append(Mode(_kind(share, w, scale, slider), poles, w, zeta, share))
     return tuple(sorted(out, key=lambda m: m.omega_n))
 
 
-def _kind(share: dict, w: float, scale: float) -> str:
+def _kind(share: dict, w: float, scale: float, slider: tuple) -> str:
     if w <= 1e-12 * scale or share["y"] > 0.5:
         return "integrator"
-    groups = {"mean pressure": share["Pa+Pb"],
-              "slider": share["v"] + share["Pa-Pb"] + share.get("zb", 0.0)}
+    law = sum(share[st] for st in slider)           # the friction law's own states' share
+    groups = {"mean pressure": share["Pa+Pb"], "slider": share["v"] + share["Pa-Pb"] + law}
     for kind, states in _GROUPS.items():
         groups[kind] = sum(share.get(s, 0.0) for s in states)
     kind = max(groups, key=groups.get)
     if kind != "slider":
         return kind
-    if share.get("zb", 0.0) > share["Pa-Pb"]:
+    if law > share["Pa-Pb"]:
         return "bristle"
     return "pneumatic" if share["v"] > 0.1 else "pressure difference"
 

@@ -14,8 +14,10 @@ fixed count:
 3. **Choice.** The smallest k, from the fewest that keep RK4 stable on the plant's fastest
    mode (:func:`stable_substeps`), whose estimate times :data:`SAFETY` is within the budget,
    searched one substep at a time up to 16 (doubling while a probe leaves the physical
-   range), beyond that by the h^4 law from the last estimate. A friction law that needs more for its own stability (LuGre's bristles:
-   :func:`workbench.model.friction_lugre.nsub_advice`, at the probe's top speed) raises it.
+   range), beyond that by the h^4 law from the last estimate. A friction law that needs more
+   for its own stability raises it: its advice at the probe's top speed
+   (:meth:`FrictionLaw.nsub_advice <workbench.model.friction.FrictionLaw.nsub_advice>`;
+   LuGre's bristles, :func:`workbench.model.friction.lugre.lugre_nsub`).
 
 Evidence (``tests/simulate/test_accuracy.py``): over random parameter sets drawn within the
 documented ranges and over the ensembles study's spread, a closed-loop run with the chosen
@@ -42,8 +44,8 @@ import numpy as np
 
 from .._checks import number
 
-__all__ = ["substeps", "probe_error", "stable_substeps", "RK4_REACH", "SAFETY", "PROBE_S", "PROBE_TRAVEL", "MAX_NSUB",
-           "DEFAULT_ACCURACY"]
+__all__ = ["substeps", "probe_error", "stable_substeps", "RK4_REACH", "SAFETY", "PROBE_S",
+           "PROBE_TRAVEL", "MAX_NSUB", "DEFAULT_ACCURACY"]
 
 #: Factor between the probe's error estimate and the budget it must meet [-].
 SAFETY = 10.0
@@ -88,7 +90,7 @@ def stable_substeps(plant, Ts: float, x0) -> int:
         J = np.asarray(getattr(m, f"jac_{side}")(x, u, 1.0, p))[:, :m.NX]
         if np.all(np.isfinite(J)):
             lam = max(lam, float(np.max(np.abs(np.linalg.eigvals(J)))))
-    lam *= math.sqrt(plant.params.Ps / max(min(x0[2], x0[3]), 1.0))
+    lam *= math.sqrt(plant.params.Ps / max(min(x0[m.X_PA], x0[m.X_PB]), 1.0))
     return max(1, math.ceil(Ts * lam / RK4_REACH))
 
 
@@ -96,10 +98,11 @@ def _probe(plant, x0, Ts: float, nsub: int, n: int):
     """(y [m] after each sample of the probe with `n` samples each way, max |v| [m/s]) with
     nsub substeps; (None, inf) when the probe left the physical range."""
     U = np.concatenate([np.full(n, 10.0), np.zeros(n)])
+    m = plant.model
     X = _march(plant, x0, U, Ts, nsub)
     if X is None:
         return None, math.inf
-    return X[:, 0].copy(), float(np.max(np.abs(X[:, 1])))
+    return X[:, m.X_Y].copy(), float(np.max(np.abs(X[:, m.X_V])))
 
 
 def _probe_length(plant, x0, Ts: float, nsub: int):
@@ -110,7 +113,8 @@ def _probe_length(plant, x0, Ts: float, nsub: int):
     X = _march(plant, x0, np.full(n, 10.0), Ts, nsub)
     if X is None:
         return None
-    far = np.flatnonzero(np.abs(X[:, 0] - x0[0]) >= PROBE_TRAVEL * plant.params.y_max)
+    iy = plant.model.X_Y
+    far = np.flatnonzero(np.abs(X[:, iy] - x0[iy]) >= PROBE_TRAVEL * plant.params.y_max)
     return max(2, int(far[0]) + 1) if far.size else n
 
 
@@ -189,8 +193,6 @@ def _choose(plant, Ts, accuracy, x0) -> int:
             k += 1                            # regime: one substep at a time
         else:                                 # far out: the h^4 law, at least one more
             k = min(MAX_NSUB, max(k + 1, math.ceil(k * (SAFETY * est / accuracy) ** 0.25)))
-    from ..model.compiled import FRICTION_LAWS
-    advice = getattr(FRICTION_LAWS[plant.model.FRICTION], "nsub_advice", None)
-    if advice is not None and math.isfinite(vmax):
-        k = max(k, int(advice(plant.params, vmax, Ts)))
+    if math.isfinite(vmax):                   # what the friction law needs for itself
+        k = max(k, int(plant.law.nsub_advice(plant.params, vmax, Ts)))
     return k

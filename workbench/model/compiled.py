@@ -6,8 +6,10 @@ generated model module (:mod:`workbench._jit`).
 holds the base model's. Each is built once per process and cached on disk under its tag (the
 model's name and, for a variant, the hash of its generated source).
 
-The friction law of a model (its ``FRICTION``) picks the module of hybrid guards from
-:data:`FRICTION_LAWS`: a new law is one template module there.
+The friction law of a model (its ``FRICTION``) is asked of the registry
+(:func:`workbench.model.friction.get_law`) for the module of its hybrid guards: a new law is
+one law module there. A law from outside the package (registered by a test or a user) is
+compiled per process under a tag of its own, never cached on disk.
 """
 from __future__ import annotations
 
@@ -15,13 +17,10 @@ from types import SimpleNamespace
 
 from .. import _generated
 from .._jit import specialise
-from . import friction, friction_lugre, friction_stop, friction_stribeck, hybrid
+from . import hybrid
+from .friction import get_law, is_builtin
 
-__all__ = ["kernels", "BASE", "FRICTION_LAWS"]
-
-#: Friction law name -> the module of its hybrid guards (classify, triggered, gfun templates).
-FRICTION_LAWS = {"zeroband": friction, "zeroband_stop": friction_stop,
-                 "stribeck": friction_stribeck, "lugre": friction_lugre}
+__all__ = ["kernels", "BASE", "model_tag"]
 
 _MEMO: dict = {}
 
@@ -36,17 +35,24 @@ def model_tag(model) -> str:
 def kernels(model, tag: str | None = None) -> SimpleNamespace:
     """The compiled friction guards and integrator of the generated model module `model`.
 
-    Returns a namespace with ``model``, ``classify``, ``triggered``, ``gfun``, ``rk4``,
-    ``advance``, ``rhs_at``, ``rhs_smooth`` and ``tag``."""
+    Returns a namespace with ``model``, ``law`` (its :class:`~workbench.model.friction.FrictionLaw`),
+    ``classify``, ``triggered``, ``gfun``, ``rk4``, ``advance``, ``march``, ``rhs_at``,
+    ``rhs_smooth``, ``tag`` and ``cacheable`` (whether code built on it may be cached on disk:
+    the law is package code)."""
+    law = get_law(getattr(model, "FRICTION", "zeroband"))
+    cacheable = is_builtin(law)
     tag = tag or model_tag(model)
+    if not cacheable:                 # a law of its own: a tag of its own, per process
+        tag = f"{tag}__law_{law.name}_{id(law)}"
     key = (model.__name__, tag)
     if key not in _MEMO:
-        law = FRICTION_LAWS[getattr(model, "FRICTION", "zeroband")]
-        fr = specialise(law, law.TEMPLATES, {"model": model}, tag)
+        guards = law.guards
+        fr = specialise(guards, guards.TEMPLATES, {"model": model}, tag, cache=cacheable)
         hy = specialise(hybrid, hybrid.TEMPLATES,
                         {"model": model, "classify": fr.classify, "triggered": fr.triggered,
-                         "gfun": fr.gfun}, tag)
-        _MEMO[key] = SimpleNamespace(model=model, tag=tag, **vars(fr), **vars(hy))
+                         "gfun": fr.gfun}, tag, cache=cacheable)
+        _MEMO[key] = SimpleNamespace(model=model, tag=tag, law=law, cacheable=cacheable,
+                                     **vars(fr), **vars(hy))
     return _MEMO[key]
 
 

@@ -2,8 +2,8 @@
 
 Templates (:mod:`workbench._jit`) bound to a generated model (``model``) and a friction law's
 guards (``classify``, ``triggered``, ``gfun``, see :mod:`workbench.model.friction`); the state
-is a tuple of ``model.NX`` floats, so a model variant with more states runs through the same
-code.
+is a tuple of ``model.NX`` floats indexed by the model's named indices (``model.X_Y``, ...), so
+a model variant with more states runs through the same code.
 
 Within a mode the dynamics are smooth and are integrated by the classic fourth-order
 Runge-Kutta method with a fixed step h = Ts / nsub. A mode change (breakaway, re-stick,
@@ -15,7 +15,11 @@ step is integrated in the new mode. The result therefore converges as the step s
 16 switches are located per substep; a substep with more is finished in its last mode.
 
 The mode is a function of the state (:func:`classify`), so the sampled plant is a pure map
-``x(k+1) = F(x(k), u(k))``; the valve side is fixed over a sample by the held command.
+``x(k+1) = F(x(k), u(k))``. The valve side (forward or reverse, which swaps the leak paths) is
+the held command's, fixed over the sample, in a model where the command drives the valve
+directly; with the option ``spool`` it is the spool state's (``model.SIDE_FROM_STATE``), which
+can cross 5 V within a sample: that crossing is located like a mode switch (:func:`left`,
+:func:`g_event`) and the rest of the step runs on the new side with its constants.
 """
 from __future__ import annotations
 
@@ -160,7 +164,7 @@ def march(x0, U, p, Ts, nsub, X):
         for q in range(model.NX):
             if not math.isfinite(x[q]):
                 return k
-        if not (x[2] > 0.0 and x[3] > 0.0 and abs(x[0]) <= ym):
+        if not (x[model.X_PA] > 0.0 and x[model.X_PB] > 0.0 and abs(x[model.X_Y]) <= ym):
             return k
     return U.shape[0]
 
@@ -181,5 +185,5 @@ def rhs_smooth(x, u, p, v_smooth):
     no end stops): an approximation for continuous-time tools."""
     u = saturate(u)
     side = model.side_of(x, u)
-    return model.rhs(x, side, model.SLIP, math.tanh(x[1] / v_smooth), p,
+    return model.rhs(x, side, model.SLIP, math.tanh(x[model.X_V] / v_smooth), p,
                      model.consts(u, side, p))

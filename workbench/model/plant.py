@@ -4,7 +4,10 @@
 (:mod:`workbench.model.compiled`): the right-hand side in the friction mode of a state
 (:mod:`workbench.model.friction`), one sample of the integrator (:mod:`workbench.model.hybrid`),
 the valve's flows, and a python-control view. The state vector's names come from the generated
-model (``Plant.state_names``); the first four are always ``y, v, Pa, Pb``.
+model (``Plant.state_names``); the first four are always ``y, v, Pa, Pb``, at the indices
+:data:`X_Y`, :data:`X_V`, :data:`X_PA`, :data:`X_PB` in every model. The friction law of the
+plant's model is :attr:`Plant.law` (:mod:`workbench.model.friction`), which the plant asks
+for its parameter checks and its continuous-time frictions.
 """
 from __future__ import annotations
 
@@ -13,14 +16,21 @@ import numpy as np
 from .._checks import choice, integer, number
 from ..params import ServoParams
 from ..options import ModelOptions
-from .compiled import BASE, FRICTION_LAWS, kernels
+from .accuracy import DEFAULT_ACCURACY, substeps
+from .compiled import BASE, kernels
+from .friction import CONTINUOUS
+from .operating import operating_point
 from .valve import SIDE_NAMES, U_CENTRE, U_MAX, U_MIN
+from .variants import module as model_module
 
 __all__ = ["Plant", "MODE_NAMES", "STATE_NAMES", "STICK", "BAND", "SLIP", "ENDSTOP",
-           "classify", "advance", "DEFAULT_NSUB", "check_state"]
+           "classify", "advance", "DEFAULT_NSUB", "check_state", "check_step", "X_Y", "X_V",
+           "X_PA", "X_PB"]
 
 _M = BASE.model
 STICK, BAND, SLIP, ENDSTOP = _M.STICK, _M.BAND, _M.SLIP, _M.ENDSTOP
+#: Indices of the four states every model starts with: position, velocity, chamber pressures.
+X_Y, X_V, X_PA, X_PB = _M.X_Y, _M.X_V, _M.X_PA, _M.X_PB
 #: Friction-mode names by code.
 MODE_NAMES = _M.MODE_NAMES
 #: State names of the base model.
@@ -43,8 +53,9 @@ def check_state(x, nx: int = _M.NX, names=STATE_NAMES, units=None) -> np.ndarray
                          f"{x.shape}")
     if not np.all(np.isfinite(x)):
         raise ValueError(f"x must be finite, got {x.tolist()}")
-    if x[2] <= 0 or x[3] <= 0:
-        raise ValueError(f"chamber pressures must be > 0 Pa (absolute), got {x[2:4].tolist()}")
+    if x[X_PA] <= 0 or x[X_PB] <= 0:
+        raise ValueError(f"chamber pressures must be > 0 Pa (absolute), got "
+                         f"{[float(x[X_PA]), float(x[X_PB])]}")
     for name, unit, value in zip(names[4:], (units or ())[4:], x[4:]):
         if unit in ("Pa", "K") and not value > 0:
             raise ValueError(f"{name} must be > 0 {unit} (absolute), got {value}")
@@ -103,14 +114,7 @@ class Plant:
     def __init__(self, params: ServoParams | None = None, model=None):
         self.params = params = ServoParams.coerce(params)
         self.options = ModelOptions.coerce(model).check_params(params)
-        if self.options.is_base:
-            self.kernels = BASE
-        else:
-            from .variants import module
-            self.kernels = kernels(module(self.options))
-            check = getattr(FRICTION_LAWS[self.model.FRICTION], "check_params", None)
-            if check is not None:                 # what a friction law needs of params
-                check(params)
+        self.kernels = BASE if self.options.is_base else kernels(model_module(self.options))
         vec = params.vector()
         #: The parameter vector the compiled numerics run on: ServoParams.vector() and the
         #: model's constants of the parameters alone (``model.derived``), computed once here
@@ -125,13 +129,17 @@ class Plant:
     def operating_point(self, y0: float = 0.0, side: str = "forward"):
         """The rest state of this plant (its parameters and model) at y0 [m]
         (:func:`workbench.operating_point`)."""
-        from .operating import operating_point
         return operating_point(self.params, y0, side, self.options)
 
     @property
     def model(self):
         """The generated model module (names, indices and functions of the numerics)."""
         return self.kernels.model
+
+    @property
+    def law(self):
+        """The friction law of the plant's model (:class:`workbench.model.friction.FrictionLaw`)."""
+        return self.kernels.law
 
     @property
     def state_names(self) -> tuple:
@@ -266,8 +274,31 @@ class Plant:
     def default_nsub(self, Ts: float) -> int:
         """The RK4 substeps per sample of Ts [s] that :func:`workbench.simulate` uses by default
         (the accuracy budget :data:`workbench.model.accuracy.DEFAULT_ACCURACY`)."""
-        from .accuracy import DEFAULT_ACCURACY, substeps
         return substeps(self, Ts, DEFAULT_ACCURACY)
+
+    def _continuous(self, friction, v_smooth):
+        """(p, v_smooth for rhs_smooth, the friction, v_smooth) of the continuous-time system
+        with the friction `friction` among the law's (:attr:`FrictionLaw.continuous
+        <workbench.model.friction.FrictionLaw.continuous>`)."""
+        law = self.law
+        allowed = law.continuous
+        friction = choice("friction", allowed[0] if friction is None else friction, allowed)
+        if friction == "tanh":
+            v_smooth = number("v_smooth", 1e-3 if v_smooth is None else v_smooth, "m/s",
+                              positive=True)
+            return self.p, v_smooth, friction, v_smooth
+        if v_smooth is not None:
+            raise ValueError("v_smooth is for friction='tanh'; "
+                             + (f"friction={friction!r} has" if friction in CONTINUOUS
+                                else f"{law.title} has") + " no smoothing scale")
+        if friction != "viscous":                  # the law's own: continuous already
+            return self.p, 1.0, friction, None
+        # its viscous part only: the smooth rhs with the law's Coulomb and static levels set
+        # to 0 (its tanh term is then multiplied by 0; stiction does not enter the smooth rhs)
+        p = self.p.copy()
+        for fld in law.coulomb:
+            p[getattr(self.model, f"I_{fld}")] = 0.0
+        return p, 1.0, friction, None
 
     def to_nlsys(self, dt: float | None = None, nsub: int | None = None,
                  v_smooth: float | None = None, name: str | None = None, *,
@@ -290,12 +321,13 @@ class Plant:
             System name. Default: ``"servo"`` for the sampled plant, ``"servo_tanh"`` or
             ``"servo_viscous"`` for the continuous one.
         friction : {"tanh", "viscous", "lugre"}, optional
-            Friction of the continuous-time system (for ``dt=None`` only; default
-            ``"tanh"``, the behaviour of earlier versions, and ``"lugre"`` for a model with the
-            LuGre law, whose only choice it is: that law is continuous already). With the
+            Friction of the continuous-time system (for ``dt=None`` only): one of the
+            model's friction law's (:attr:`law`, its ``continuous``), by default its first:
+            ``"tanh"`` (the behaviour of earlier versions), and ``"lugre"`` for a model with
+            the LuGre law, whose only choice it is: that law is continuous already. With the
             ``"stribeck"`` law, ``"tanh"`` smooths its sign, ``g(v) tanh(v / v_smooth) +
-            sigma2 v``, and ``"viscous"`` keeps ``sigma2 v``; with ``"zeroband_stop"`` both
-            are Eq. 22's, as below:
+            sigma2 v``, and ``"viscous"`` keeps ``sigma2 v`` (the law's ``coulomb`` levels
+            set to 0); with ``"zeroband_stop"`` both are Eq. 22's, as below:
 
             * ``"tanh"``: Coulomb friction smoothed, ``Ff = Fdf tanh(v / v_smooth) + beta v``.
               Close to the hybrid plant in slip, but at v = 0 its slope is
@@ -338,33 +370,11 @@ class Plant:
         >>> round(float(ct.linearize(tanh, op.x, [op.u]).A[1, 1]))     # -(beta + Fdf/v_smooth)/m
         -52686
         """
-        import control as ct
+        import control as ct                 # python-control: loaded on first use
         k = self.kernels
         as_state = self.model.as_state
         if dt is None:
-            law = self.model.FRICTION
-            allowed = ("lugre",) if law == "lugre" else ("tanh", "viscous")
-            friction = choice("friction", allowed[0] if friction is None else friction,
-                              allowed)
-            if friction == "lugre":
-                if v_smooth is not None:
-                    raise ValueError("v_smooth is for friction='tanh'; the LuGre law has no "
-                                     "smoothing scale")
-                p, vs = self.p, 1.0
-            elif friction == "tanh":
-                v_smooth = number("v_smooth", 1e-3 if v_smooth is None else v_smooth, "m/s",
-                                  positive=True)
-                p, vs = self.p, v_smooth
-            else:
-                if v_smooth is not None:
-                    raise ValueError("v_smooth is for friction='tanh'; friction='viscous' "
-                                     "has no smoothing scale")
-                # beta v only: the smooth rhs with the Coulomb level Fdf set to 0 (its tanh
-                # term is then multiplied by 0; stiction does not enter the smooth rhs); the
-                # Stribeck law's levels Fc and Fs likewise
-                p, vs = self.p.copy(), 1.0
-                for fld in (("Fc", "Fs") if law == "stribeck" else ("Fdf",)):
-                    p[getattr(self.model, f"I_{fld}")] = 0.0
+            p, vs, friction, v_smooth = self._continuous(friction, v_smooth)
 
             def upd(t, x, u, params):
                 return np.array(k.rhs_smooth(as_state(x), float(u[0]), p, vs))

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import inspect
 import sys
 import tempfile
 import threading
@@ -31,11 +32,14 @@ from pathlib import Path
 from .. import _generated
 from .._io import atomic_write_text
 from ..options import ModelOptions
+from .friction import is_builtin
 
-__all__ = ["module", "variant_dir", "SOURCE_FILES"]
+__all__ = ["module", "variant_dir", "file_stem", "SOURCE_FILES"]
 
-#: The package files whose text the generated modules depend on (relative to the package).
-SOURCE_FILES = ("codegen.py", "params.py", "options.py", "symbolic", "model/variants.py")
+#: The package files whose text the generated modules depend on (relative to the package):
+#: the friction laws declare their modes and name their symbolic laws.
+SOURCE_FILES = ("codegen.py", "params.py", "options.py", "symbolic", "model/variants.py",
+                "model/friction")
 
 _MEMO: dict = {}
 _LOCK = threading.Lock()
@@ -83,6 +87,24 @@ def _intact(text: str) -> bool:
     return hashlib.sha256(rest.encode()).hexdigest()[:16] == key
 
 
+def file_stem(options) -> str:
+    """The name of the generated module of `options` in :func:`variant_dir`: ``model_`` and
+    its tag, and for a friction law from outside the package (whose sources do not key the
+    folder) the hash of the file that defines it.
+
+    Examples
+    --------
+    >>> file_stem(ModelOptions(spool=True, friction="lugre"))
+    'model_spool_lugre'
+    """
+    stem = f"model_{options.tag.replace('-', '_')}"
+    law = options.law
+    if not is_builtin(law):
+        src = Path(inspect.getfile(type(law))).read_bytes()
+        stem += "_" + hashlib.sha256(src).hexdigest()[:12]
+    return stem
+
+
 def module(options=None):
     """The generated model module of `options` (the base model for None or all off)."""
     options = ModelOptions.coerce(options)
@@ -93,7 +115,7 @@ def module(options=None):
         if mod is not None:
             return mod
         folder = variant_dir()
-        path = folder / f"model_{options.tag.replace('-', '_')}.py"
+        path = folder / f"{file_stem(options)}.py"
         if path.is_file() and not _intact(path.read_text(encoding="utf-8", errors="replace")):
             import warnings
             from .._numba_cache import CacheWarning

@@ -32,6 +32,7 @@ import numpy as np
 
 from .._metrics_compiled import N_OVERALL, N_SEG
 from ..controllers.base import N_MEAS, kernel_index_error
+from ..model.plant import X_PA, X_PB
 from .loop import OK, compiled_batch
 from .run import Job, check_after_run, failure_text, prepare
 
@@ -96,7 +97,7 @@ def _run_group(group, bounds, bands, ss_fraction) -> list:
     P = np.stack([j.plant.p for j in group])
     X0 = np.stack([j.x0 for j in group])
     NSUB = np.array([j.nsub for j in group], dtype=np.int64)
-    packs = [j.sensors.pack(j.Ts, j.x0[2], j.x0[3], j.params.Ps) for j in group]
+    packs = [j.sensors.pack(j.Ts, j.x0[X_PA], j.x0[X_PB], j.params.Ps) for j in group]
     SP = np.stack([sp for sp, _ in packs])
     SS = np.stack([ss for _, ss in packs])
     if j0.sensors.ideal:
@@ -122,7 +123,7 @@ def _run_group(group, bounds, bands, ss_fraction) -> list:
     for i, j in enumerate(group):
         if STATUS[i] != OK:
             text, _, _ = failure_text(int(STATUS[i]), int(DONE[i]), XEND[i], j.params, j.Ts,
-                                      j.nsub, j.controller, j.plant, float(j.x0[2]))
+                                      j.nsub, j.controller, j.plant, float(j.x0[X_PA]))
             out.append(Outcome("failed", text, None, float(VMAX[i])))
             continue
         check_after_run(j.plant, float(VMAX[i]), j.Ts, j.nsub)

@@ -50,7 +50,7 @@ def state_ok(x, ym):
     for i in range(model.NX):
         if not math.isfinite(x[i]):
             return False
-    return x[2] > 0.0 and x[3] > 0.0 and abs(x[0]) <= ym
+    return x[model.X_PA] > 0.0 and x[model.X_PB] > 0.0 and abs(x[model.X_Y]) <= ym
 
 
 @template(nogil=True)
@@ -122,10 +122,10 @@ def run_batch(CP, CS, P, X0, NSUB, SP, SS, NOISE, r, t, Ts, bounds, bands, ss_fr
             XEND[i, q] = x[q]
         vm = 0.0
         for k in range(min(done, X.shape[0])):
-            vm = max(vm, abs(X[k, 1]))
+            vm = max(vm, abs(X[k, model.X_V]))
         VMAX[i] = vm
         if status == OK:
-            reduce_run(t, r, X[:, 0], U, M, bounds, bands, ss_fraction, endstop, e,
+            reduce_run(t, r, X[:, model.X_Y], U, M, bounds, bands, ss_fraction, endstop, e,
                        OVERALL[i], SEG[i], SEGB[i])
 
 
@@ -152,7 +152,8 @@ def _specialised(kern, kernel):
             tag = f"{kern.tag}__user{id(kernel)}"
         ns = specialise(sys.modules[__name__], TEMPLATES,
                         {"model": kern.model, "classify": kern.classify,
-                         "advance": kern.advance, "step": kernel}, tag, cache=builtin)
+                         "advance": kern.advance, "step": kernel}, tag,
+                        cache=builtin and kern.cacheable)
         _LOOPS[key] = ns
     return ns
 
@@ -203,6 +204,7 @@ def run_python(ctrl_step, kern, p, r, k0, x0, Ts, nsub, sp, ss, noise, every, X,
     ps = p[kern.model.I_Ps]
     keep_z = Z.shape[0] > 0
     nx = kern.model.NX
+    i_y, i_pa, i_pb = kern.model.X_Y, kern.model.X_PA, kern.model.X_PB
     classify, advance = kern.classify, kern.advance
     for i in range(r.shape[0]):
         k = k0 + i
@@ -224,7 +226,7 @@ def run_python(ctrl_step, kern, p, r, k0, x0, Ts, nsub, sp, ss, noise, every, X,
             return i, BAD_COMMAND, x
         x, nev = advance(x, u, p, Ts, nsub)
         E[j] += nev
-        if not (all(math.isfinite(q) for q in x) and x[2] > 0 and x[3] > 0
-                and abs(x[0]) <= ym):
+        if not (all(math.isfinite(q) for q in x) and x[i_pa] > 0 and x[i_pb] > 0
+                and abs(x[i_y]) <= ym):
             return i + 1, BAD_STATE, x
     return r.shape[0], OK, x

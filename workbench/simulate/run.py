@@ -34,7 +34,7 @@ from .._checks import integer, is_number, number, show
 from ..controllers.base import (N_MEAS, call_reset, check_compiled, is_compiled,
                                 kernel_index_error)
 from ..errors import SimulationError
-from ..model.plant import Plant
+from ..model.plant import X_PA, X_PB, X_Y, Plant
 from ..options import ModelOptions
 from ..params import ServoParams
 from ..reference import as_reference
@@ -222,7 +222,7 @@ class Job:
         E = np.zeros(rows, dtype=np.int64)
         Z = np.zeros((rows if not self.sensors.ideal else 0, N_MEAS))
         p, kern, Ts, nsub = self.plant.p, self.plant.kernels, self.Ts, self.nsub
-        sp, ss = self.sensors.pack(Ts, self.x0[2], self.x0[3], self.params.Ps)
+        sp, ss = self.sensors.pack(Ts, self.x0[X_PA], self.x0[X_PB], self.params.Ps)
         blocks = self.noise_blocks()
         no_noise = np.zeros((0, N_MEAS))
         controller, r = self.controller, self.r
@@ -278,11 +278,10 @@ class Job:
 
 
 def check_after_run(plant, v_peak: float, Ts: float, nsub: int) -> None:
-    """What the model's friction law checks of a finished run (LuGre: the bristles' substep,
-    from the run's peak speed `v_peak` [m/s])."""
-    if plant.model.FRICTION == "lugre":      # the bristles' RK4 limit: warn, the run is no error
-        from ..model.friction_lugre import check_substep
-        check_substep(plant.params, v_peak, Ts, nsub)
+    """What the model's friction law checks of a finished run, from its peak speed `v_peak`
+    [m/s] (:meth:`FrictionLaw.after_run <workbench.model.friction.FrictionLaw.after_run>`;
+    LuGre: the bristles' substep, a warning: the run is no error)."""
+    plant.law.after_run(plant.params, v_peak, Ts, nsub)
 
 
 def prepare(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e-3,
@@ -337,8 +336,8 @@ def prepare(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e-
     x0 = op.x.copy() if x0 is None else plant.check_state(x0).copy()
     if x0.shape != (mdl.NX,):
         x0 = plant.check_state(x0)
-    if abs(x0[0]) > params.y_max:
-        raise ValueError(f"x0 position must be within +/-{params.y_max:g} m, got {x0[0]}")
+    if abs(x0[X_Y]) > params.y_max:
+        raise ValueError(f"x0 position must be within +/-{params.y_max:g} m, got {x0[X_Y]}")
     u0 = op.u if u0 is None else number("u0", u0, "V")
     t = np.arange(n) * Ts
     if r is None or r.shape != t.shape:
@@ -384,7 +383,7 @@ def _failure(res, status, k_stop, every, x, params, Ts, nsub, controller, plant)
                                state_names=res.state_names, state_units=res.state_units,
                                meas=None if res.meas is None else res.meas[:good],
                                internal_units=res.internal_units)
-    pressure = float(res.x[0, 2]) if res.t.size else params.Ps
+    pressure = float(res.x[0, X_PA]) if res.t.size else params.Ps
     text, cause, t_bad = failure_text(status, k_stop, x, params, Ts, nsub, controller, plant,
                                       pressure)
     state = dict(zip(plant.state_names, (float(v) for v in x)))

@@ -25,6 +25,8 @@ import numpy as np
 
 from .._checks import integer, number, series
 from .._jit import jit
+from ..controllers.base import N_MEAS, PA, PB, PS, Y
+from ..model.plant import X_PA, X_PB, X_Y
 
 __all__ = ["SensorModel", "PressureSensor", "Sensors", "measure", "NoiseSource"]
 
@@ -219,6 +221,8 @@ class PressureSensor:
 _SP_POS, _SP_YMIN, _SP_LSB, _SP_LIN, _SP_FS = 0, 1, 2, 3, 4
 _SP_P, _SP_PALPHA, _SP_PLSB, _SP_S, _SP_SALPHA, _SP_SLSB = 5, 6, 7, 8, 9, 10
 _NSP = 11
+#: Layout of the sensors' lag states: chamber A, chamber B, supply [Pa].
+_SS_A, _SS_B, _SS_S = 0, 1, 2
 
 
 @dataclass(frozen=True)
@@ -301,7 +305,9 @@ class Sensors:
             sp[[_SP_P, _SP_PALPHA, _SP_PLSB]] = (1.0, pr.alpha(Ts), pr.lsb)
         if su is not None:
             sp[[_SP_S, _SP_SALPHA, _SP_SLSB]] = (1.0, su.alpha(Ts), su.lsb)
-        return sp, np.array([pa0, pb0, ps0], dtype=float)
+        ss = np.zeros(3)
+        ss[_SS_A], ss[_SS_B], ss[_SS_S] = pa0, pb0, ps0
+        return sp, ss
 
     def noise_source(self) -> "NoiseSource":
         """A fresh noise source for one run (the same seed gives the same noise)."""
@@ -310,7 +316,8 @@ class Sensors:
 
 class NoiseSource:
     """The noise of one run, drawn block by block: ``block(n)`` returns the next n samples
-    as an (n, 4) array [position m, Pa, Pb, Ps Pa], already scaled by each channel's std."""
+    as an (n, 4) array in the measurement vector's order (:data:`workbench.controllers.base.
+    MEAS_NAMES`: position [m], Pa, Pb, Ps [Pa]), already scaled by each channel's std."""
 
     def __init__(self, sensors: Sensors):
         seq = sensors.seed
@@ -321,19 +328,20 @@ class NoiseSource:
                                          pool_size=seq.pool_size)
         self._pos = np.random.default_rng(seq)
         self._others = [np.random.default_rng(s) for s in seq.spawn(3)]
-        self._std = np.array([
-            0.0 if sensors.position is None else sensors.position.noise_std,
-            0.0 if sensors.pressure is None else sensors.pressure.noise_std,
-            0.0 if sensors.pressure is None else sensors.pressure.noise_std,
-            0.0 if sensors.supply is None else sensors.supply.noise_std])
+        self._std = np.zeros(N_MEAS)
+        self._std[Y] = 0.0 if sensors.position is None else sensors.position.noise_std
+        self._std[PA] = self._std[PB] = (0.0 if sensors.pressure is None
+                                         else sensors.pressure.noise_std)
+        self._std[PS] = 0.0 if sensors.supply is None else sensors.supply.noise_std
 
     def block(self, n: int) -> np.ndarray:
-        out = np.zeros((n, 4))
-        if self._std[0] > 0:
-            out[:, 0] = self._pos.normal(0.0, self._std[0], size=n)
-        for i in range(1, 4):
+        """The next `n` samples of the noise, an (n, 4) array (class notes)."""
+        out = np.zeros((n, N_MEAS))
+        if self._std[Y] > 0:
+            out[:, Y] = self._pos.normal(0.0, self._std[Y], size=n)
+        for rng, i in zip(self._others, (PA, PB, PS)):
             if self._std[i] > 0:
-                out[:, i] = self._others[i - 1].normal(0.0, self._std[i], size=n)
+                out[:, i] = rng.normal(0.0, self._std[i], size=n)
         return out
 
 
@@ -347,7 +355,7 @@ def measure(sp, ss, x, noise, k, ps, meas):
     """Fill `meas` [y m, Pa, Pb, Ps Pa] from the state tuple `x` at sample row `k` of the
     noise block; `ss` holds the pressure lags (updated in place); `ps` is the true supply
     pressure [Pa]."""
-    y = x[0]
+    y = x[X_Y]
     if sp[_SP_POS] != 0.0:
         ymin = sp[_SP_YMIN]
         lsb = sp[_SP_LSB]
@@ -355,21 +363,21 @@ def measure(sp, ss, x, noise, k, ps, meas):
         if sp[_SP_LIN] != 0.0:
             s = 2.0 * (y - ymin) / sp[_SP_FS] - 1.0
             ya += sp[_SP_LIN] * sp[_SP_FS] * (2.0 * s * s - 1.0)
-        ya += noise[k, 0]
-        meas[0] = ymin + lsb * np.rint((ya - ymin) / lsb)
+        ya += noise[k, Y]
+        meas[Y] = ymin + lsb * np.rint((ya - ymin) / lsb)
     else:
-        meas[0] = y
+        meas[Y] = y
     if sp[_SP_P] != 0.0:
         a = sp[_SP_PALPHA]
-        ss[0] += a * (x[2] - ss[0])
-        ss[1] += a * (x[3] - ss[1])
-        meas[1] = _quantise(ss[0] + noise[k, 1], sp[_SP_PLSB])
-        meas[2] = _quantise(ss[1] + noise[k, 2], sp[_SP_PLSB])
+        ss[_SS_A] += a * (x[X_PA] - ss[_SS_A])
+        ss[_SS_B] += a * (x[X_PB] - ss[_SS_B])
+        meas[PA] = _quantise(ss[_SS_A] + noise[k, PA], sp[_SP_PLSB])
+        meas[PB] = _quantise(ss[_SS_B] + noise[k, PB], sp[_SP_PLSB])
     else:
-        meas[1] = x[2]
-        meas[2] = x[3]
+        meas[PA] = x[X_PA]
+        meas[PB] = x[X_PB]
     if sp[_SP_S] != 0.0:
-        ss[2] += sp[_SP_SALPHA] * (ps - ss[2])
-        meas[3] = _quantise(ss[2] + noise[k, 3], sp[_SP_SLSB])
+        ss[_SS_S] += sp[_SP_SALPHA] * (ps - ss[_SS_S])
+        meas[PS] = _quantise(ss[_SS_S] + noise[k, PS], sp[_SP_SLSB])
     else:
-        meas[3] = ps
+        meas[PS] = ps

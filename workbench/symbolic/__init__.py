@@ -54,7 +54,8 @@ class Derivation:
     friction_state : int or None
         Index of the friction law's added state (LuGre's ``zb``), or None.
     law : SimpleNamespace or None
-        The friction law beyond Eq. 22 (:func:`workbench.symbolic.friction_laws.derive_law`).
+        The friction law's symbolic law (:func:`workbench.symbolic.friction_laws.law_namespace`,
+        with its ``modes``; the law's ``derive()``, :mod:`workbench.model.friction`).
     path_kinds : dict
         ``path_kinds[side]``: which paths are orifices and which gap leaks.
     """

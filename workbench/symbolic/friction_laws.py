@@ -1,5 +1,6 @@
-"""Friction laws beyond Eq. 22 (model option ``friction``): the Stribeck curve with a stick
-mode, the LuGre law, and Eq. 22 with a separate stop force.
+"""The symbolic friction laws (model option ``friction``): Eq. 22 as the assembled model uses
+it, and the laws beyond it: the Stribeck curve with a stick mode, the LuGre law, and Eq. 22 with
+a separate stop force.
 
 With ``Fp = A (Pa - Pb)`` and ``m dv/dt = Fp - Ff`` (Eq. 37) as in the base model:
 
@@ -31,9 +32,12 @@ exactly (the integrator's reset), so "v = 0" is the stuck or breaking-away branc
 the sliding one (:func:`stribeck_law`, :func:`zeroband_stop_law`). The hybrid guards of
 ``workbench/model/friction_*.py`` implement those conditions and are tested against them.
 
-:func:`derive_law` gives what the assembled model needs (the accelerations per friction mode,
-the added state, its rates); :func:`derive_stribeck`, :func:`derive_lugre` and
-:func:`derive_zeroband_stop` the step-by-step derivations with their checks.
+Each law's *model* (:func:`zeroband_model`, :func:`zeroband_stop_model`,
+:func:`stribeck_model`, :func:`lugre_model`: :func:`law_namespace`) is what the assembled model
+needs (the accelerations per friction mode, the added state, its rates); the numeric law
+(:mod:`workbench.model.friction`) names it in its ``derive()``, which the assembled model asks
+(:func:`workbench.symbolic.model.assemble`, through :attr:`workbench.ModelOptions.law`). :func:`derive_stribeck`, :func:`derive_lugre` and
+:func:`derive_zeroband_stop` are the step-by-step derivations with their checks.
 """
 from __future__ import annotations
 
@@ -41,24 +45,17 @@ from types import SimpleNamespace
 
 import sympy as sp
 
+from .motion import derive_motion
 from .symbols import P, v
 
 __all__ = ["zb", "LUGRE_STATES", "stribeck_g", "stribeck_curve", "stribeck_law",
-           "zeroband_stop_law", "lugre_rates", "derive_law", "derive_stribeck", "derive_lugre",
-           "derive_zeroband_stop", "RK4_REAL_LIMIT", "LAWS", "LAW_MODES"]
+           "zeroband_stop_law", "lugre_rates", "law_namespace", "zeroband_model",
+           "zeroband_stop_model", "stribeck_model", "lugre_model", "derive_stribeck", "derive_lugre", "derive_zeroband_stop", "RK4_REAL_LIMIT"]
 
 #: Mean bristle deflection of the LuGre law [m]: the state it adds.
 zb = sp.Symbol("z_b", real=True)
 #: (symbol, name, unit) of the added states of the LuGre law.
 LUGRE_STATES = ((zb, "zb", "m"),)
-#: The laws of this module.
-LAWS = ("zeroband_stop", "stribeck", "lugre")
-#: The friction modes (codes of :data:`workbench.symbolic.motion.MODE_CODES`) each law's
-#: hybrid guards can assign; the end stop is the plant's, in every law.
-LAW_MODES = {"zeroband": ("stick", "band", "slip", "endstop"),
-             "zeroband_stop": ("stick", "band", "slip", "endstop"),
-             "stribeck": ("stick", "slip", "endstop"),
-             "lugre": ("slip", "endstop")}
 
 #: RK4's stability limit on the negative real axis: the root of |R(x)| = 1,
 #: R(x) = 1 + x + x^2/2 + x^3/6 + x^4/24 (h lambda > -2.7853 is stable).
@@ -104,46 +101,92 @@ def _curve_params():
     return P["Fc"], P["Fs"], P["vs"], P["sigma2"]
 
 
-def derive_law(name: str):
-    """What the assembled model needs of law `name` (one of :data:`LAWS`).
+def law_namespace(name, accels, friction, states=(), rates=None, rest=()):
+    """What the assembled model needs of a friction law, checked (a :class:`TypeError`
+    naming the law otherwise).
+
+    Parameters
+    ----------
+    name : str
+        The law (the value of the model option ``friction``).
+    accels : sequence of (str, sympy.Expr)
+        ``(mode, dv/dt)`` for the generated modes (``"slip"``, ``"band"``, ``"stick"``; slip
+        and stick at least), in the order the model generates them; the sign symbol ``s_v``
+        (:func:`workbench.symbolic.motion.derive_motion`'s ``s``) is sgn v in slip and in a
+        band's sliding, sgn Fp at a breakaway. An end stop moves like stick.
+    friction : sympy.Expr
+        The law's force [N] (a Piecewise in v and Fp for a hybrid law).
+    states : sequence of (sympy.Symbol, str, str)
+        Added ``(symbol, name, unit)`` states, after those of the other options.
+    rates : dict, optional
+        Mode -> the added states' rates (a list, one per state) in that mode.
+    rest : sequence of callable
+        The added states' rest values as functions ``(u_r, P_r)`` of the rest command [V] and
+        pressure [Pa].
 
     Returns
     -------
     SimpleNamespace
-        ``accels`` (``(mode, dv/dt)`` pairs in the order the model generates them; the sign
-        symbol ``s_v`` is sgn v in slip and in the band's sliding, sgn Fp at a breakaway),
-        ``states`` (added ``(symbol, name, unit)``), ``rates`` (mode -> the added states'
-        rates), ``rest`` (their rest values as functions of the rest command and pressure),
-        ``modes`` (:data:`LAW_MODES`), ``friction`` (the law's force: a Piecewise in v and Fp
-        for the hybrid laws, the LuGre force in v and z), ``name``.
+        ``name``, ``accels``, ``friction``, ``states``, ``rates``, ``rest``, and the motion's
+        ``s`` and ``Fp``.
     """
-    from .motion import derive_motion
+    mo = derive_motion()
+    accels, states, rates, rest = tuple(accels), tuple(states), dict(rates or {}), tuple(rest)
+    modes = [m for m, _ in accels]
+    if (not set(modes) <= {"slip", "band", "stick"} or len(set(modes)) != len(modes)
+            or not {"slip", "stick"} <= set(modes)):
+        raise TypeError(f"friction law {name!r}: accels must give dv/dt once for 'slip' and "
+                        f"'stick' (and 'band' if it has one), got the modes {modes}")
+    if len(rest) != len(states) or any(len(rates.get(m, ())) != len(states) for m in modes):
+        raise TypeError(f"friction law {name!r}: its {len(states)} added state(s) need a rest "
+                        "value each and a rate each in every mode")
+    return SimpleNamespace(name=name, accels=accels, states=states, rates=rates, rest=rest,
+                           friction=friction, s=mo.s, Fp=mo.Fp)
+
+
+def zeroband_model():
+    """Eq. 22 (the law ``"zeroband"``, :func:`workbench.symbolic.motion.friction_law`): the
+    slip, band (breakaway) and stick accelerations of :func:`~workbench.symbolic.motion.
+    derive_motion`, no added state."""
+    mo = derive_motion()
+    return law_namespace("zeroband", (("slip", mo.accel_slip), ("band", mo.accel_band),
+                                      ("stick", mo.accel_stick)), mo.friction)
+
+
+def zeroband_stop_model():
+    """Eq. 22 with the stop force (the law ``"zeroband_stop"``, :func:`zeroband_stop_law`):
+    inside the band the slider slides at ``F_stop``."""
+    mo = derive_motion()
+    s, Fp, m = mo.s, mo.Fp, P["mass"]
+    return law_namespace(
+        "zeroband_stop", (("slip", mo.accel_slip), ("band", (Fp - P["F_stop"] * s) / m),
+                          ("stick", mo.accel_stick)),
+        zeroband_stop_law(v, Fp, P["Fdf"], P["beta"], P["Fsfmax"], P["Dv"], P["F_stop"]))
+
+
+def stribeck_model():
+    """The Stribeck curve with a stick mode (the law ``"stribeck"``, :func:`stribeck_law`)."""
     mo = derive_motion()
     s, Fp, m = mo.s, mo.Fp, P["mass"]
     Fc, Fs, vs, sigma2 = _curve_params()
-    states, rates, rest = (), {}, ()
-    if name == "zeroband_stop":
-        accels = (("slip", mo.accel_slip), ("band", (Fp - P["F_stop"] * s) / m),
-                  ("stick", mo.accel_stick))
-        friction = zeroband_stop_law(v, Fp, P["Fdf"], P["beta"], P["Fsfmax"], P["Dv"],
-                                     P["F_stop"])
-    elif name == "stribeck":
-        accels = (("slip", (Fp - (stribeck_g(v, Fc, Fs, vs) * s + sigma2 * v)) / m),
-                  ("stick", sp.Integer(0)))
-        friction = stribeck_law(v, Fp, Fc, Fs, vs, sigma2)
-    elif name == "lugre":
-        zdot, F = lugre_rates(v, zb, P["sigma0"], P["sigma1"], sigma2, stribeck_g(v, Fc, Fs, vs))
-        accels = (("slip", (Fp - F) / m), ("stick", sp.Integer(0)))
-        states = LUGRE_STATES
-        # at an end stop (the stick form: v = 0) the bristles keep their deflection
-        rates = {"slip": [zdot], "stick": [zdot.subs(v, 0)]}
-        rest = (lambda u_r, P_r: sp.Integer(0),)       # Pa = Pb at rest: no force, z = 0
-        friction = F
-    else:
-        raise ValueError(f"friction law must be one of {', '.join(map(repr, LAWS))}, got "
-                         f"{name!r}")
-    return SimpleNamespace(name=name, accels=accels, states=states, rates=rates, rest=rest,
-                           modes=LAW_MODES[name], friction=friction, s=s, Fp=Fp)
+    return law_namespace(
+        "stribeck", (("slip", (Fp - (stribeck_g(v, Fc, Fs, vs) * s + sigma2 * v)) / m),
+                     ("stick", sp.Integer(0))),
+        stribeck_law(v, Fp, Fc, Fs, vs, sigma2))
+
+
+def lugre_model():
+    """The LuGre law (the law ``"lugre"``, :func:`lugre_rates`): the bristle deflection ``zb``
+    [m] added as a state, which keeps its deflection at an end stop (the stick form, v = 0)
+    and rests at 0 (Pa = Pb at rest: no force)."""
+    mo = derive_motion()
+    Fp, m = mo.Fp, P["mass"]
+    Fc, Fs, vs, sigma2 = _curve_params()
+    zdot, F = lugre_rates(v, zb, P["sigma0"], P["sigma1"], sigma2, stribeck_g(v, Fc, Fs, vs))
+    return law_namespace("lugre", (("slip", (Fp - F) / m), ("stick", sp.Integer(0))), F,
+                         states=LUGRE_STATES,
+                         rates={"slip": [zdot], "stick": [zdot.subs(v, 0)]},
+                         rest=(lambda u_r, P_r: sp.Integer(0),))
 
 
 def derive_stribeck():

@@ -84,9 +84,9 @@ def assemble(options=None):
         side, or None when the held command does), ``rest`` (the rest values of the added
         states as functions of the rest command u and pressure P), ``options``;
         ``friction_state`` (the index of the friction law's state, or None), ``law`` (the
-        friction law beyond Eq. 22, :func:`workbench.symbolic.friction_laws.derive_law`, or
-        None) and ``path_kinds`` (the paths' kinds per side). The friction modes ``f[side]``
-        holds are the law's (Eq. 22: slip, band, stick).
+        friction law's symbolic law, :func:`workbench.symbolic.friction_laws.law_namespace`,
+        with its ``modes``) and ``path_kinds`` (the paths' kinds per side). The friction
+        modes ``f[side]`` holds are the law's (Eq. 22: slip, band, stick).
     """
     from ..options import ModelOptions
     from .symbols import STATE_NAMES, STATE_UNITS
@@ -129,20 +129,17 @@ def assemble(options=None):
         rest += [lambda u_r, P_r: P_r] * 2 + [lambda u_r, P_r: sp.Integer(0)] * 2
         ports, T_ports = (LINE_STATES[0][0], LINE_STATES[1][0]), (None, None)
         line_flows = (LINE_STATES[2][0], LINE_STATES[3][0])
-    # a friction law beyond Eq. 22 (workbench.symbolic.friction_laws): its modes, and its
-    # state (LuGre's bristles) after the other options' states
-    modes = (("slip", mo.accel_slip), ("band", mo.accel_band), ("stick", mo.accel_stick))
-    mode_rates, friction_state, law = {}, None, None
-    if options.friction != "zeroband":
-        from .friction_laws import derive_law
-        law = derive_law(options.friction)
-        modes, mode_rates = law.accels, law.rates
-        friction_state = len(states) if law.states else None
-        for sym, name, unit in law.states:
-            states.append(sym)
-            names.append(name)
-            units.append(unit)
-        rest += list(law.rest)
+    # the friction law (workbench.model.friction, its symbolic law in .friction_laws): its
+    # modes, and its state (LuGre's bristles) after the other options' states
+    law = options.law.derive()
+    law.modes = options.law.modes
+    modes, mode_rates = law.accels, law.rates
+    friction_state = len(states) if law.states else None
+    for sym, name, unit in law.states:
+        states.append(sym)
+        names.append(name)
+        units.append(unit)
+    rest += list(law.rest)
     Ps, Pe, R, T, kap, A = P["Ps"], P["Pe"], P["R"], P["T"], P["kappa"], P["A"]
     Va, Vb = volumes(y, A, P["Va0"], P["Vb0"], P["stroke"] / 2)
     s = mo.s

@@ -1,7 +1,7 @@
 """The hybrid guards of the friction law ``"zeroband_stop"``: Eq. 22 with a stop force.
 
-Templates bound to a generated model (see :mod:`workbench.model.friction`, Eq. 22's guards,
-whose modes these share). With ``Fp = A (Pa - Pb)``:
+Templates bound to a generated model (see :mod:`.zeroband`, Eq. 22's guards, whose modes
+these share). With ``Fp = A (Pa - Pb)``:
 
 ========  ==========================================================================
 mode      meaning
@@ -17,24 +17,28 @@ endstop   as Eq. 22's: held until the inward pressure force reaches Fsfmax
 
 The conditions are those of the symbolic Piecewise
 (:func:`workbench.symbolic.friction_laws.zeroband_stop_law`), with "v = 0" read as
-``|v| <= V_ZERO`` (:mod:`.friction_common`); a test checks :func:`classify` against it.
+``|v| <= V_ZERO`` (:mod:`.common`); a test checks :func:`classify` against it. :data:`LAW`
+is the law's :class:`~workbench.model.friction.base.FrictionLaw`.
 """
 from __future__ import annotations
 
-from .._jit import template
-from . import friction_common
-# every template of friction_common by name: specialise() compiles the law's TEMPLATES from
-# this module's namespace
-from .friction_common import (V_ZERO, classify_static, held_at, held_g,  # noqa: F401
-                              pressure_force, rest_mode, sign, stop_gap, stop_mode)
+import sys
 
-__all__ = ["classify", "triggered", "gfun", "TEMPLATES", "check_params"]
+from ..._jit import template
+from . import common
+from .base import FrictionLaw
+# every template of common by name: specialise() compiles the law's TEMPLATES from this
+# module's namespace
+from .common import (V_ZERO, classify_static, held_at, held_g, norm,  # noqa: F401
+                     pressure_force, rest_mode, sign, stop_gap, stop_mode)
+
+__all__ = ["classify", "triggered", "gfun", "TEMPLATES", "ZeroBandStop", "LAW"]
 
 #: Bound by specialisation: the generated model module.
 model = None
 
 #: The template functions of this module, in dependency order.
-TEMPLATES = friction_common.TEMPLATES + ("classify", "triggered", "gfun")
+TEMPLATES = common.TEMPLATES + ("classify", "triggered", "gfun")
 
 
 @template
@@ -51,8 +55,8 @@ def triggered(x, mode, s, p):
     if stop_gap(x, p) > 0.0:
         return True
     if mode == model.BAND:
-        return abs(x[1]) > p[model.I_Dv] or s * x[1] < 0.0
-    return abs(x[1]) <= p[model.I_Dv]  # SLIP
+        return abs(x[model.X_V]) > p[model.I_Dv] or s * x[model.X_V] < 0.0
+    return abs(x[model.X_V]) <= p[model.I_Dv]  # SLIP
 
 
 @template
@@ -64,15 +68,17 @@ def gfun(x, mode, s, p):
     dv = p[model.I_Dv]
     gy = stop_gap(x, p)
     if mode == model.BAND:
-        return max((abs(x[1]) - dv) / dv, -s * x[1] / dv, gy)
-    return max((dv - abs(x[1])) / dv, gy)
+        return max((abs(x[model.X_V]) - dv) / dv, -s * x[model.X_V] / dv, gy)
+    return max((dv - abs(x[model.X_V])) / dv, gy)
 
 
-def check_params(params) -> None:
-    """Raise :class:`~workbench.params.ParameterError` unless ``F_stop <= Fsfmax``: the law's
-    sliding force inside the band is the lower one (a stop force above the breakaway force
-    would brake every breakaway at once). The paper preset's Fsfmax (3.19 N) is below the
-    default F_stop (22.089 N): set F_stop with it.
+class ZeroBandStop(FrictionLaw):
+    """Eq. 22 with the sliding force ``F_stop`` inside the band (module notes).
+
+    Its parameters must have ``F_stop <= Fsfmax``: the law's sliding force inside the band is
+    the lower one (a stop force above the breakaway force would brake every breakaway at
+    once). The paper preset's Fsfmax (3.19 N) is below the default F_stop (22.089 N): set
+    F_stop with it.
 
     Examples
     --------
@@ -82,7 +88,18 @@ def check_params(params) -> None:
     ...
     workbench.params.ParameterError: F_stop must be <= Fsfmax = 3.1891 N for friction='zeroband_stop', got 22.089
     """
-    from ..params import ParameterError
-    if params.F_stop > params.Fsfmax:
-        raise ParameterError(f"F_stop must be <= Fsfmax = {params.Fsfmax:g} N for "
-                             f"friction='zeroband_stop', got {params.F_stop!r}")
+
+    name = "zeroband_stop"
+    title = "Eq. 22 with a stop force"
+    guards = sys.modules[__name__]
+    modes = ("stick", "band", "slip", "endstop")
+    relations = (("F_stop", "<=", "Fsfmax"),)
+
+    def derive(self):
+        """The symbolic law (:func:`workbench.symbolic.friction_laws.zeroband_stop_model`)."""
+        from ...symbolic.friction_laws import zeroband_stop_model   # sympy: on first use
+        return zeroband_stop_model()
+
+
+#: The law (registered by :mod:`workbench.model.friction`).
+LAW = ZeroBandStop()

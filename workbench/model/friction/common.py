@@ -1,13 +1,15 @@
-"""Pieces the hybrid guards of the friction laws beyond Eq. 22 share (templates).
+"""Pieces the hybrid guards of every friction law share (templates).
 
-The laws' guard modules (:mod:`.friction_stop`, :mod:`.friction_stribeck`,
-:mod:`.friction_lugre`) list these in their ``TEMPLATES``, so each specialisation binds them
-to its generated model (``model``), as :mod:`workbench.model.friction` does for Eq. 22:
+The laws' guard modules (:mod:`.zeroband`, :mod:`.zeroband_stop`, :mod:`.stribeck`,
+:mod:`.lugre`) list these in their ``TEMPLATES``, so each specialisation binds them to its
+generated model (``model``):
 
+* :func:`sign` - +1 for x >= 0, else -1;
 * :func:`held_at` - the end stop a state is held at (the plant's end stops are the same in
   every law: arrival is perfectly inelastic, ``y`` clamped and ``v := 0``);
 * :func:`stop_gap` - the normalised distance past a stop (> 0 once through it);
 * :func:`pressure_force` - ``Fp = A (Pa - Pb)`` [N];
+* :func:`norm` - a static level as the scale of an event function (1 N for a level of 0);
 * :func:`stop_mode`, :func:`rest_mode` - the mode of a state held at a stop or at rest, for a
   law with a static level (released or broken away into a given moving mode);
 * :func:`held_g` - the event function of the held modes (STICK, ENDSTOP) at a static level;
@@ -22,11 +24,10 @@ than 1e-9 m/s for longer than that bracket.
 """
 from __future__ import annotations
 
-from .._jit import template
-from .friction import sign
+from ..._jit import template
 
-__all__ = ["V_ZERO", "held_at", "stop_gap", "pressure_force", "sign", "stop_mode", "rest_mode",
-           "held_g", "classify_static", "TEMPLATES"]
+__all__ = ["V_ZERO", "held_at", "stop_gap", "pressure_force", "sign", "norm", "stop_mode",
+           "rest_mode", "held_g", "classify_static", "TEMPLATES"]
 
 #: Bound by specialisation: the generated model module.
 model = None
@@ -35,22 +36,35 @@ model = None
 V_ZERO = 1e-9
 
 #: The templates of this module, in dependency order (a law module lists them first).
-TEMPLATES = ("sign", "pressure_force", "held_at", "stop_gap", "stop_mode", "rest_mode", "held_g",
-             "classify_static")
+TEMPLATES = ("sign", "pressure_force", "norm", "held_at", "stop_gap", "stop_mode", "rest_mode",
+             "held_g", "classify_static")
+
+
+@template(inline="always")
+def sign(x):
+    """+1.0 for x >= 0, else -1.0."""
+    return 1.0 if x >= 0.0 else -1.0
 
 
 @template(inline="always")
 def pressure_force(x, p):
     """``Fp = A (Pa - Pb)`` [N] of state x."""
-    return p[model.I_A] * (x[2] - x[3])
+    return p[model.I_A] * (x[model.X_PA] - x[model.X_PB])
+
+
+@template(inline="always")
+def norm(fs):
+    """The static level `fs` [N] as the scale of an event function: 1 N when it is 0 (a
+    static level of 0 is allowed)."""
+    return fs if fs > 0.0 else 1.0
 
 
 @template(inline="always")
 def held_at(x, p):
     """+1.0 or -1.0: the end stop (+/- stroke/2) that holds state x (at or past it, not
     moving inward); 0.0 inside the stroke or moving inward."""
-    y = x[0]
-    v = x[1]
+    y = x[model.X_Y]
+    v = x[model.X_V]
     if abs(y) >= 0.5 * p[model.I_stroke] and (v == 0.0 or v * y > 0.0):
         return sign(y)
     return 0.0
@@ -60,7 +74,7 @@ def held_at(x, p):
 def stop_gap(x, p):
     """``(|y| - stroke/2) / (stroke/2)`` [-]: > 0 once the slider is through a stop."""
     ym = 0.5 * p[model.I_stroke]
-    return (abs(x[0]) - ym) / ym
+    return (abs(x[model.X_Y]) - ym) / ym
 
 
 @template(inline="always")
@@ -77,7 +91,7 @@ def stop_mode(x, p, w, released, moving):
 def rest_mode(x, fp, fs, moving):
     """(mode, s, x with v := 0) of a state at rest under the pressure force `fp` [N]: broken
     away into the mode `moving` (s = sgn fp) once ``|fp| >= fs`` [N], else STICK."""
-    x0 = model.set_yv(x, x[0], 0.0)
+    x0 = model.set_yv(x, x[model.X_Y], 0.0)
     if abs(fp) >= fs:
         return moving, sign(fp), x0
     return model.STICK, 0.0, x0
@@ -88,7 +102,7 @@ def held_g(fp, mode, s, fs):
     """Event function of the held modes at the static level `fs` [N], normalised by it:
     >= 0 once a stuck slider breaks away (STICK) or a slider at the stop `s` is pushed back
     into the stroke (ENDSTOP)."""
-    fsn = fs if fs > 0.0 else 1.0       # a static level of 0 is allowed: normalise by 1 N
+    fsn = norm(fs)
     if mode == model.STICK:
         return (abs(fp) - fs) / fsn
     return (-s * fp - fs) / fsn
@@ -100,7 +114,7 @@ def classify_static(x, p, fs, moving, dv):
     only at v = 0: held at a stop until pushed back with ``fs``; SLIP (s = sgn v) beyond the
     speed `dv` [m/s]; the mode `moving` (s = sgn v) while moving slower; at rest (|v| <=
     V_ZERO, v := 0) broken away into `moving` from ``|Fp| >= fs``, else STICK."""
-    v = x[1]
+    v = x[model.X_V]
     fp = pressure_force(x, p)
     w = held_at(x, p)
     if w != 0.0:
