@@ -239,7 +239,8 @@ def test_model_set_bode_and_end_errors():
     import numpy as np
 
     import workbench as wb
-    from analysis.model import END_TIMES, bode, end_errors
+    from analysis._common import END_TIMES, end_errors
+    from analysis.model import bode
     lin = wb.linearize(wb.ServoParams.consistent(), 0.0, model={"spool": True})
     w = np.array([1.0, 100.0, 1000.0])
     mag, _ = bode(lin, w)
@@ -265,3 +266,160 @@ def test_model_set_builds_deterministically_without_layout_warnings(tmp_path):
         assert len(s["figures"]) == 6
         outs.append({p.name: p.read_bytes() for p in fs.dir.iterdir()})
     assert outs[0] == outs[1]
+
+
+# ------------------------------------------------------------------ the relative targets
+def test_design_relative_verdict_is_relative_targets_of_a_direct_simulate():
+    """analysis.design reports, beside each absolute verdict, the relative one (issue 22 item
+    1): its rise ratio and band verdict are wb.design.relative_targets of the same run made
+    directly with wb.simulate, and its "every relative target" verdict is that with the
+    noisy band, the overshoot, the end stops and the sine; one design meets the set, the
+    Table 4 PID does not."""
+    import numpy as np
+
+    import workbench as wb
+    from analysis import design as D
+    from workbench.design.targets import sine_target
+    t_end = 26.0                       # 3 pulse edges; the sine's second period ends at 8 pi
+    ctrl = {n: D.CONTROLLERS[n] for n in ("pid4", "cascade")}
+    b = D.benchmark(ctrl, presets=("consistent",), t_end=t_end, keep_runs=True)
+    tg = D.targets(b, "consistent")
+    rel = D.relative_targets_rows(b, "consistent")
+    rows = {r["key"]: r for r in rel}
+    absolute, relative = D.verdicts(tg, rel)
+    p = wb.ServoParams.consistent()
+    plant = wb.Plant(p)
+    for n in ctrl:
+        def run(ref, sensors=None):
+            return wb.simulate(plant, ctrl[n](p, ref), wb.reference.pulse() if ref == "pulse"
+                               else wb.reference.sine(), t_end, sensors=sensors)
+        ideal, noisy = run("pulse"), run("pulse", wb.Sensors.noisy(0))
+        s = wb.design.relative_targets(ideal)
+        sn = wb.design.relative_targets(noisy, targets=dict(band=D.NOISY_BAND))
+        # the same run, simulated twice: equal to rounding of the metric's interpolation
+        assert rows["rel_rise"][n][0] == pytest.approx(s["rise_ratio"], rel=1e-12)
+        assert rows["rel_rise"][n][1] == s["rise_ok"]
+        assert rows["rel_fine_ideal"][n][1] == s["band_ok"]
+        assert rows["rel_fine_noisy"][n][1] == sn["band_ok"]
+        sine_runs = [run("sine", sens) for sens in (None, wb.Sensors.noisy(0))]
+        sines = [sine_target(r) for r in sine_runs]
+        stops = not any(float(np.max(np.abs(r.y))) >= p.y_max * (1 - 1e-9)
+                        or wb.metrics.endstop_time(r) > 0
+                        for r in [ideal, noisy] + sine_runs)
+        direct = (s["ok"] and sn["band_ok"] and sn["overshoot_ok"]
+                  and all(x["sine_ok"] for x in sines) and stops)
+        assert relative[n] == direct
+    assert relative["cascade"] and absolute["cascade"]
+    assert not relative["pid4"] and not absolute["pid4"]
+    # an edge of the Table 4 PID never rises 90 %: its worst ratio is inf, not the largest
+    # of the other edges' (a regression: max() over a NaN kept whichever came first)
+    assert rows["rel_rise"]["pid4"][0] == math.inf
+
+
+def test_ensembles_relative_columns_are_the_librarys_relative_targets_of_each_run():
+    """analysis.ensembles.relative_columns, read from the per-edge columns against each
+    draw's valve limit (rig_valve_limits), gives per run what
+    wb.design.targets.ensemble_columns computes from the whole run; on these draws some
+    runs meet the relative targets and some do not."""
+    import numpy as np
+
+    from analysis import ensembles as E
+    from workbench.design.targets import ensemble_columns
+    from workbench.ensemble import MonteCarlo, Outputs
+    import workbench as wb
+    base = E.mc_spec(E.force_cascade, 4, 14.0)
+    spec = MonteCarlo(E.force_cascade, base.draws, n=4, seed=E.SEED, t_end=14.0,
+                      outputs=Outputs(bands=E.OUTPUTS.bands, per_edge=True,
+                                      extra=ensemble_columns))
+    df = wb.run_ensemble(spec).frame
+    edges = E.reference_edges(spec)
+    assert edges == [(-0.09, 0.09), (0.09, -0.09)]
+    limits = E.rig_valve_limits(spec, edges)
+    rel = E.relative_columns(df, limits, edges)
+    for mine, lib in (("rel_ok", "rel_ok"), ("rel_rise_ok", "rel_rise_ok"),
+                      ("rel_band_ok", "rel_band_ok")):
+        assert rel[mine].tolist() == (df[lib] == 1.0).tolist(), mine
+    # the same numbers from two readings of one run: equal to the last bits
+    assert rel["rel_rise_ratio_max"].to_numpy() == pytest.approx(
+        df["rel_rise_ratio"].to_numpy(), rel=1e-12)
+    assert rel["rel_within_max_s"].to_numpy() == pytest.approx(df["rel_within_s"].to_numpy(),
+                                                               rel=1e-12)
+    assert limits["limit_rise_s"].to_numpy() == pytest.approx(df["valve_rise_s"].to_numpy(),
+                                                              rel=1e-12)
+    assert 0 < int(rel["rel_ok"].sum()) < len(rel)
+    assert np.all(limits["limit_rise_s"] >= limits["limit_rise_up_s"])
+
+
+# ------------------------------------------------------------------ the robust set
+def test_robust_share_interval_is_scipys_percentile_bootstrap():
+    """analysis.robust.share_interval: a constant sample has the interval of its value; a mixed
+    one is scipy's percentile bootstrap around its share, inside [0, 1]."""
+    from analysis.robust import share_interval
+    assert share_interval([True] * 5) == (1.0, 1.0, 1.0)
+    assert share_interval([False, False]) == (0.0, 0.0, 0.0)
+    share, lo, hi = share_interval([True] * 90 + [False] * 10)
+    assert share == pytest.approx(0.9, abs=1e-12)         # exact: 90 of 100
+    # the binomial standard error is 0.03: a 95 % interval is about +/-0.06 wide (0.04-0.08
+    # allows for the resampling's own spread at 2000 resamples)
+    assert 0.0 <= lo < share < hi <= 1.0
+    assert 0.04 < share - lo < 0.08 and 0.04 < hi - share < 0.08
+
+
+def test_robust_small_steps_go_towards_mid_stroke():
+    from analysis.robust import STEP_T0, small_step
+    import numpy as np
+    t = np.array([0.0, STEP_T0])
+    assert small_step(2e-3, 0.04)(t).tolist() == pytest.approx([0.04, 0.038], abs=1e-15)
+    assert small_step(2e-3, -0.04)(t).tolist() == pytest.approx([-0.04, -0.038], abs=1e-15)
+    assert small_step(1e-4)(t).tolist() == pytest.approx([0.0, 1e-4], abs=1e-15)
+
+
+@pytest.mark.slow
+def test_robust_small_build_tables_agree_with_direct_simulations(tmp_path):
+    """The robust set built small (two designs, four draws of a 14 s pulse, one option, one
+    step, one noise seed): every table and figure is written, and the spread table's shares
+    are the shares of direct simulations of the draws (wb.simulate and
+    wb.design.relative_targets, not the ensemble)."""
+    import csv
+
+    import numpy as np
+
+    import workbench as wb
+    from analysis import robust
+    from analysis._robust_figs import rerun
+    mod = load("robust")
+    fs = FigureSet("robust", mod.TITLE, root=tmp_path)
+    cfg = dict(designs=("lqr", "cascade-adaptive"), n=4, t_end=14.0, options=("stribeck",),
+               steps=(5e-4,), starts=(0.04,), n_sensor=1)
+    mod.build(fs, cfg)
+    s = fs.finish()
+    files = {p.name for p in fs.dir.iterdir()}
+    for name in ("table_a.csv", "table_b.csv", "table_c_steps.csv", "table_c_sine.csv",
+                 "table_d.csv", "table_goals.csv", "robust.json", "README.md",
+                 "spread_lqr.csv", "spread_cascade-adaptive.csv"):
+        assert name in files, name
+    assert {Path(f["file"]).name for f in s["figures"]} == {
+        "shares.png", "worst_cases.png", "limit_cycle.png", "targets_map.png"}
+    out = json.loads((fs.dir / "robust.json").read_text())
+    assert out["headline"]["design"] in cfg["designs"]
+    assert set(out["designs"]) == set(cfg["designs"])
+    rows = {r["design"]: r for r in csv.DictReader(
+        line for line in (fs.dir / "table_a.csv").read_text().splitlines()
+        if not line.startswith("#"))}
+    for name in cfg["designs"]:
+        spec = robust.spread_spec(name, cfg["n"], cfg["t_end"])
+        direct = [wb.design.relative_targets(rerun(spec, i))["ok"] for i in range(cfg["n"])]
+        assert float(rows[name]["relative_share"]) == pytest.approx(np.mean(direct), abs=1e-12)
+        assert out["designs"][name]["a"]["relative"]["share"] == pytest.approx(
+            np.mean(direct), abs=1e-12)
+    assert "## Headline" in (fs.dir / "README.md").read_text()
+
+
+def test_readme_recommendation_follows_the_robust_set():
+    """The README's "Designing for the rig you have" quotes the robust set's headline: the
+    design and each number as figures/robust/robust.json writes it."""
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## Designing for the rig you have", 1)[1].split("\n## ", 1)[0]
+    quoted = json.loads((FIGURES / "robust" / "robust.json").read_text())["readme"]
+    missing = {k: v for k, v in quoted.items() if str(v) not in section}
+    assert not missing, missing

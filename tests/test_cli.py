@@ -421,12 +421,18 @@ def test_a_run_that_blows_up_exits_1_with_its_cause_and_writes_nothing(tmp_path,
     toml.write_text("[cylinder]\nmass = 1e-6\n")
     out, png = tmp_path / "run.csv", tmp_path / "run.png"
     assert main(["simulate", "--params", str(toml), "--step-size", "0.05", "--out", str(out),
-                 "--plot", str(png)]) == 1
+                 "--plot", str(png), "--nsub", "3"]) == 1
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1
     assert re.fullmatch(r"workbench: error: simulation stopped at t = [0-9.]+ s: the state left "
                         r"the physical range \(.*\); likely cause: .*mass 1e-06 kg.* \(no "
                         r"output written\)\n", err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.toml"]
+    # with the default accuracy budget the rig is refused before the run: exit 2, one line
+    assert main(["simulate", "--params", str(toml), "--step-size", "0.05", "--out",
+                 str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "RK4 needs" in err and "mass 1e-06 kg" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.toml"]
 
 
@@ -637,7 +643,10 @@ def test_a_signal_that_lands_in_a_finalizer_still_stops_the_run(signum, exc):
     with pytest.raises(expected):
         with cli._Signals():
             _SignalsInAFinalizer(signum)        # deleted at once: the finalizer runs now
-            for _ in range(20_000_000):          # ~1 s of bytecodes: long enough to stop in
+            # bytecodes until the signal is delivered again (a thread sends it ~1 ms later;
+            # on a loaded machine that thread may wait long for a core): 60 s is "never"
+            deadline = time.monotonic() + 60.0
+            while time.monotonic() < deadline:
                 pass
     assert sys.unraisablehook is hook           # the previous hook is back
 

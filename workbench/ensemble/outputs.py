@@ -361,7 +361,8 @@ def _prepare(spec, run, cache, refs: dict):
     from ..simulate import prepare
     try:
         params = spec.make_params(run)
-        plant, op, mid = cache.get(params, spec.y0, spec.model)
+        model = spec.make_model(run)
+        plant, op, mid = cache.get(params, spec.y0, model)
         made = _make(spec.make_controller, run, "controller")
         if made[0] is None:
             return None, (run.index,) + made[1:] + ({}, None)
@@ -371,9 +372,11 @@ def _prepare(spec, run, cache, refs: dict):
             return None, (run.index,) + made[1:] + ({}, None)
         reference = made[1]
         sensors = spec.make_sensors(run)
+        nsub = spec.make_nsub(run)
         key = _reference_key(reference)
         job = prepare(plant, controller, reference, spec.t_end, x0=op.x, Ts=spec.Ts,
-                      nsub=spec.nsub, u0=op.u, sensors=sensors, accuracy=spec.accuracy,
+                      nsub=nsub, u0=op.u, sensors=sensors,
+                      accuracy=spec.accuracy if nsub is None else None,
                       op=mid or op, r=refs.get(key, (None, None))[1])
         refs[key] = (reference, job.r)        # keeps the Reference alive: its id stays unique
     except OperatingPointError as exc:
