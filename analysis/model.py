@@ -377,19 +377,19 @@ def _fig_bode(fs, lins):
 
 
 # ----------------------------------------------------------------------------- friction
-FRICTION_LAWS = ("base", "zeroband_stop", "stribeck", "lugre")
+CURVE_LAWS = ("base", "zeroband_stop", "stribeck", "lugre")
 
 
 def _fig_friction(fs, p):
     v = np.concatenate([np.linspace(1e-4, 0.2, 400), np.linspace(0.2, 0.7, 101)[1:]])
-    curves = {k: static_friction(p, VARIANTS[k], v) for k in FRICTION_LAWS}
+    curves = {k: static_friction(p, VARIANTS[k], v) for k in CURVE_LAWS}
     fit = ident.table1_fit()
     f1 = ident.TABLE1_AREA * ident.TABLE1_PRESSURE
     fig, axs = plt.subplots(1, 2, figsize=SIZES["wide"])
     names = dict(base="zero band, Eq. 22 (base)", zeroband_stop="zero band + F_stop",
                  stribeck="Stribeck", lugre="LuGre, steady state (dz/dt = 0)")
     for ax, vmax in zip(axs, (0.7, 0.2)):
-        for k in FRICTION_LAWS:
+        for k in CURVE_LAWS:
             col, ls = STYLES[k]
             if k == "lugre":
                 ax.plot(v, curves[k], color=col, ls=(0, (2, 3)), lw=2.5, label=names[k])
@@ -413,7 +413,7 @@ def _fig_friction(fs, p):
     fs.save(fig, "friction_curves", "Static friction curves: zero band, zero band + F_stop, "
             "Stribeck and LuGre's steady state, against the Table 1 fit")
     dev = {k: float(np.max(np.abs(curves[k] - fit.predict(v))[v >= ident.TABLE1_SPEED[0]]))
-           for k in FRICTION_LAWS}
+           for k in CURVE_LAWS}
     return dict(v=v, curves=curves, dev_from_fit=dev,
                 lugre_vs_stribeck=float(np.max(np.abs(curves["lugre"] - curves["stribeck"]))))
 
@@ -597,7 +597,7 @@ def build(fs) -> None:
                               **{f"{k}_m_per_V": mags[k] for k in lins}},
            header="|Y/U| of the plant linearized at mid-stroke, consistent preset, per model")
     fs.csv("friction_curves", {"v_m_s": fric["v"][::5],
-                               **{f"{k}_N": fric["curves"][k][::5] for k in FRICTION_LAWS}},
+                               **{f"{k}_N": fric["curves"][k][::5] for k in CURVE_LAWS}},
            header="static friction at constant speed from each model's right-hand side")
     fs.numbers = dict(
         rig_metric_mm={k: r["preset"]["mean_abs"] * 1e3 for k, r in rep.items()},

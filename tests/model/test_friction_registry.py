@@ -64,6 +64,7 @@ class Dahl(friction.FrictionLaw):
     coulomb = ()
     slider_states = ("zd",)
     substep_margin = SUBSTEP_MARGIN
+    static = "Fc"                   # no stiction: the bristles give way at the Coulomb level
 
     def __init__(self):
         self.peaks = []
@@ -79,6 +80,9 @@ class Dahl(friction.FrictionLaw):
 
     def rest_stiffness(self, params):
         return params.sigma0
+
+    def held_states(self, params, fp):
+        return (fp / params.sigma0,)                # the bristles carry the force at rest
 
 
 DAHL = Dahl()
@@ -130,6 +134,8 @@ def test_a_second_law_under_a_registered_name_is_refused():
     (dict(continuous=()), r"continuous must be a non-empty tuple"),
     (dict(coulomb=("Fq",)), r"coulomb must be a tuple of ServoParams fields"),
     (dict(slider_states="zd"), r"slider_states must be a tuple of state names"),
+    (dict(static="F_s"), r"static must be the ServoParams field of its static level"),
+    (dict(held_states=None), r"has no held_states\(\) method"),
     (dict(derive=None), r"has no derive\(\) method"),
 ], ids=lambda v: v if isinstance(v, str) else None)
 def test_the_checker_names_the_law_and_what_is_wrong(attrs, match):
@@ -159,6 +165,22 @@ def test_the_laws_relations_are_checked_with_the_law_named():
         wb.Plant(P.replace(Fsfmax=10.0, Fdf=10.0), model={"friction": "dahl"})
     assert ModelOptions(friction="dahl").relations() == (
         ("Fc", "<=", "Fsfmax", " N for friction='dahl'"),)
+
+
+def test_the_studies_ask_the_law():
+    """The design targets' static level and the robust study's substeps come from the law:
+    the Dahl law breaks away at its Fc and, having dynamics of its own (its stable_substeps),
+    gets the substeps it asks for; a law without them is left to the accuracy budget."""
+    from workbench.design import robust, targets
+    from workbench.model.plant import DEFAULT_NSUB
+    assert targets.static_level(P, {"friction": "dahl"}) == P.Fc
+    assert targets.static_level(P, {"friction": "stribeck"}) == P.Fs
+    assert DAHL.stiff and not friction.get_law("stribeck").stiff
+    want = max(DEFAULT_NSUB, lugre_nsub(P, robust.LUGRE_V_MAX))
+    assert robust._option_case(P, {"friction": "dahl"}) == {"model": {"friction": "dahl"},
+                                                           "nsub": want}
+    assert robust._option_case(P, {"friction": "stribeck"}) == {
+        "model": {"friction": "stribeck"}}
 
 
 @pytest.mark.bad_input
@@ -198,6 +220,9 @@ def test_a_law_from_a_test_file_runs_in_simulate(dahl):
                         nsub=res.meta["nsub"])
     np.testing.assert_allclose(res.y, lugre.y, rtol=0, atol=1e-12)
     np.testing.assert_allclose(res.x[:, 4], lugre.x[:, 4], rtol=0, atol=1e-12)
+    from workbench.design import targets              # the bristles carry Fp at rest
+    x = targets.rest_state(LUGRE_AS_DAHL, {"friction": "dahl"}, 0.0, 5.1e5, 5e5)
+    assert x[dahl.model.X_ZD] == LUGRE_AS_DAHL.A * 1e4 / LUGRE_AS_DAHL.sigma0
 
 
 @pytest.mark.slow

@@ -119,20 +119,33 @@ OPTIONS = {
     "zeroband_stop": dict(friction="zeroband_stop"),
     "all": dict(spool=True, heat="wall", lines=True, centre="continuous", friction="lugre"),
 }
-#: Speed up to which the LuGre bristles must stay stable [m/s] (the full-valve edges reach
-#: about 0.5 m/s): the substeps :func:`option_cases` gives the LuGre cases.
+#: Speed up to which a friction law's own dynamics (the LuGre bristles) must stay stable
+#: [m/s] (the full-valve edges reach about 0.5 m/s): the substeps :func:`option_cases` gives
+#: the LuGre cases.
 LUGRE_V_MAX = 0.65
+
+
+def _option_case(p, o: dict) -> dict:
+    """The case of the model options `o` (a dict): with the substeps its friction law asks
+    for up to :data:`LUGRE_V_MAX` when it has fast dynamics of its own
+    (:attr:`FrictionLaw.stiff <workbench.model.friction.FrictionLaw.stiff>`, at least the
+    replay's :data:`~workbench.model.plant.DEFAULT_NSUB`), else left to the accuracy budget."""
+    from ..model.plant import DEFAULT_NSUB
+    from ..options import ModelOptions
+    case = {"model": o}
+    law = ModelOptions(**o).law
+    if law.stiff:
+        case["nsub"] = max(DEFAULT_NSUB, law.stable_substeps(p, LUGRE_V_MAX))
+    return case
 
 
 def option_cases(controller=None, labels=None, *, base=None, t_end: float = 40.0,
                  reference=None, include_base: bool = True, **common):
-    """The model options alone and all on (:data:`OPTIONS`) as :class:`~workbench.Cases`, the
-    LuGre law with the substeps :func:`~workbench.model.friction_lugre.lugre_nsub` advises
-    up to :data:`LUGRE_V_MAX`; `labels` picks some (default all, and the base model first
-    with `include_base`)."""
+    """The model options alone and all on (:data:`OPTIONS`) as :class:`~workbench.Cases`, a
+    friction law with fast dynamics of its own (the LuGre law) with the substeps it advises up
+    to :data:`LUGRE_V_MAX` (:func:`_option_case`); `labels` picks some (default all, and the base
+    model first with `include_base`)."""
     from ..ensemble import Cases
-    from ..model.friction_lugre import lugre_nsub
-    from ..model.plant import DEFAULT_NSUB
     p = ServoParams.coerce(base)
     labels = list(OPTIONS) if labels is None else list(labels)
     for lab in labels:
@@ -140,11 +153,7 @@ def option_cases(controller=None, labels=None, *, base=None, t_end: float = 40.0
             raise ValueError(f"labels must be among {', '.join(OPTIONS)}, got {show(lab)}")
     cases, names = ([{}], ["base"]) if include_base else ([], [])
     for lab in labels:
-        o = OPTIONS[lab]
-        case = {"model": o}
-        if o.get("friction") == "lugre":
-            case["nsub"] = max(DEFAULT_NSUB, lugre_nsub(p, LUGRE_V_MAX))
-        cases.append(case)
+        cases.append(_option_case(p, OPTIONS[lab]))
         names.append(lab)
     return Cases(_no_controller if controller is None else controller, cases, labels=names,
                  base=p, t_end=t_end, reference=reference,
@@ -162,8 +171,6 @@ def corner_cases(controller=None, *, base=None, t_end: float = 40.0, options=Non
     edges: a hunting that starts at a later edge is seen).
     """
     from ..ensemble import Cases
-    from ..model.friction_lugre import lugre_nsub
-    from ..model.plant import DEFAULT_NSUB
     p = ServoParams.coerce(base)
     opts = ("spool", "lines", "stribeck", "zeroband_stop", "lugre", "all") if options is None \
         else tuple(options)
@@ -185,10 +192,7 @@ def corner_cases(controller=None, *, base=None, t_end: float = 40.0, options=Non
     for lab in opts:
         if lab not in OPTIONS:
             raise ValueError(f"options must be among {', '.join(OPTIONS)}, got {show(lab)}")
-        case = {"model": OPTIONS[lab]}
-        if OPTIONS[lab].get("friction") == "lugre":
-            case["nsub"] = max(DEFAULT_NSUB, lugre_nsub(p, LUGRE_V_MAX))
-        cases.append(case)
+        cases.append(_option_case(p, OPTIONS[lab]))
         labels.append(lab)
     return Cases(_no_controller if controller is None else controller, cases, labels=labels,
                  base=p, t_end=t_end, outputs=common.pop("outputs", _outputs()), **common)

@@ -58,8 +58,10 @@ on the nominal rig. The designs do neither; the 90 % arrival time is the robust 
 
 Model options: the valve states of ``spool`` start at the full-open command (a relaxation
 that can only make the limit faster), the chamber temperatures of ``heat="wall"`` at the wall
-temperature, the lines at their chambers' pressures, the LuGre bristles deflected to carry
-the pressure force; the LuGre law runs with the substeps :func:`lugre_nsub` advises.
+temperature, the lines at their chambers' pressures, a friction law's own states carrying
+the pressure force (its ``held_states``: the LuGre bristles deflected); a law with fast
+dynamics of its own (LuGre's bristles) runs with the substeps its ``stable_substeps`` advises
+(:mod:`workbench.model.friction`).
 
 Relative targets (:data:`RELATIVE_TARGETS`, :func:`edge_targets`)
 ------------------------------------------------------------------
@@ -88,6 +90,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._checks import number
+from ..model.friction import get_law
 from ..model.valve import U_CENTRE, U_MAX, U_MIN
 from ..options import ModelOptions
 from ..params import ServoParams
@@ -114,14 +117,16 @@ _INSIDE = 1.0 - 1e-6
 _PRELOADS = (1.0, 0.5, 0.0)
 #: Travel length tried first [s], doubled up to _T_MAX while the 90 % level is not reached.
 _T_FIRST, _T_MAX = 1.0, 16.0
-#: Speed up to which the LuGre bristles must stay stable in a travel [m/s].
+#: Speed up to which a friction law's own dynamics (the LuGre bristles) must stay stable in a
+#: travel [m/s].
 _V_LUGRE = 1.5
 
 
 def static_level(params=None, model=None) -> float:
     """The static friction level [N] of the model's friction law: the pressure force at which
-    a slider at rest breaks away (``Fsfmax`` for Eq. 22 and its ``F_stop`` variant, ``Fs`` for
-    the Stribeck and LuGre laws).
+    a slider at rest breaks away, the parameter its law names (:attr:`FrictionLaw.static
+    <workbench.model.friction.FrictionLaw.static>`: ``Fsfmax`` for Eq. 22 and its ``F_stop``
+    variant, ``Fs`` for the Stribeck and LuGre laws).
 
     Examples
     --------
@@ -130,8 +135,7 @@ def static_level(params=None, model=None) -> float:
     (31.891, 31.891)
     """
     p = ServoParams.coerce(params)
-    law = ModelOptions.coerce(model).friction
-    return float(p.Fs if law in ("stribeck", "lugre") else p.Fsfmax)
+    return float(getattr(p, ModelOptions.coerce(model).law.static))
 
 
 def _plant(params, model):
@@ -144,7 +148,7 @@ def rest_state(params=None, model=None, y: float = 0.0, pa: float = 5e5, pb: flo
     """The full state of the model at rest at y [m] with the chamber pressures pa, pb [Pa]
     under the held command u [V]: the states a model option adds at their rest values for
     those pressures (lines at their chamber's pressure, temperatures at the wall, the spool at
-    u, the LuGre bristles carrying the pressure force).
+    u, the friction law's own states carrying the pressure force: the LuGre bristles).
 
     Examples
     --------
@@ -176,10 +180,12 @@ def _rest(m, p, pv, y, pa, pb, u):
     for i, n in enumerate(m.STATE_NAMES):
         if n in ("Pb", "Plb", "Tb", "qb"):          # chamber B's side
             out.append(float(xb[i]))
-        elif n == "zb":                             # LuGre: the bristles carry Fp at rest
-            out.append(p.A * (pa - pb) / p.sigma0)
         else:
             out.append(float(xa[i]))
+    k = m.FRICTION_STATE
+    if k >= 0:              # the law's own states carry Fp at rest (LuGre: the bristles)
+        held = get_law(m.FRICTION).held_states(p, p.A * (pa - pb))
+        out[k:k + len(held)] = [float(h) for h in held]
     return tuple(out)
 
 
@@ -269,10 +275,8 @@ def _nsub(p, opts, nsub):
     from ..model.plant import DEFAULT_NSUB
     if nsub is not None:
         return nsub
-    if opts.friction != "lugre":
-        return DEFAULT_NSUB
-    from ..model.friction_lugre import lugre_nsub
-    return max(DEFAULT_NSUB, lugre_nsub(p, _V_LUGRE))
+    # the friction law's own dynamics (LuGre's bristles) up to the travel's speeds
+    return max(DEFAULT_NSUB, opts.law.stable_substeps(p, _V_LUGRE))
 
 
 def travel(params=None, model=None, x0=None, y_to: float = 0.09, *, Ts: float = 1e-3,

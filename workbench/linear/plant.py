@@ -314,8 +314,11 @@ def modes(lin) -> tuple:
     part = part / part.sum(axis=0)
     labels = names[:2] + ["Pa+Pb", "Pa-Pb"] + names[4:]
     scale = max(1.0, float(np.max(np.abs(ev))))
-    # the friction laws' states that move with the slider (LuGre's zb): FrictionLaw.slider_states
-    slider = tuple(dict.fromkeys(st for law in LAWS.values() for st in law.slider_states
+    # the states of the model's friction law that move with the slider (LuGre's zb,
+    # FrictionLaw.slider_states); of every registered law for a system without its op
+    options = getattr(getattr(lin, "op", None), "options", None)
+    laws = (options.law,) if options is not None else tuple(LAWS.values())
+    slider = tuple(dict.fromkeys(st for law in laws for st in law.slider_states
                                  if st in names))
     done, out = set(), []
     for i in np.argsort(np.abs(ev), kind="stable"):

@@ -7,9 +7,13 @@ holds the base model's. Each is built once per process and cached on disk under 
 model's name and, for a variant, the hash of its generated source).
 
 The friction law of a model (its ``FRICTION``) is asked of the registry
-(:func:`workbench.model.friction.get_law`) for the module of its hybrid guards: a new law is
-one law module there. A law from outside the package (registered by a test or a user) is
-compiled per process under a tag of its own, never cached on disk.
+(:func:`workbench.model.friction.get_law`) for the module of its hybrid guards (its
+``guards``, whose ``TEMPLATES`` are specialised here to the model); nothing here names a law.
+Adding a law (Dahl's, GMS, ...) is one module plus its symbolic law, registered with
+:func:`workbench.model.friction.register` (the steps: :mod:`workbench.model.friction.base`),
+and no edit here. A law from outside the package (registered by a test or a user) is compiled
+per process under a tag of its own, never cached on disk (the cache folder is keyed by the
+package's own sources).
 """
 from __future__ import annotations
 

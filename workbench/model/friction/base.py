@@ -25,14 +25,42 @@ continuous time   :attr:`FrictionLaw.continuous` and :attr:`FrictionLaw.coulomb`
                   frictions of :meth:`workbench.Plant.to_nlsys` with ``dt=None``
 after a run       :meth:`FrictionLaw.after_run` (:func:`workbench.simulate` calls it)
 steady sliding    :meth:`FrictionLaw.settle`: the law's own states at their steady state
+held at rest      :attr:`FrictionLaw.static` (the parameter of its breakaway level) and
+                  :meth:`FrictionLaw.held_states` (its own states carrying a pressure
+                  force at rest; :mod:`workbench.design.targets`)
 ================  ======================================================================
 
-The registry follows scipy's ``integrate/_ivp/ivp.py`` (its ``METHODS``): :data:`LAWS` maps
-every name to its law, :func:`register` adds one after :func:`check_law` has checked it, and
-:func:`get_law` is what every caller asks. A new law is one module (its guards and its
-:class:`FrictionLaw`) plus its symbolic law; a law defined outside the package (a test, a
-user's module) is registered the same way, and its compiled code is then built per process
-(numba's disk cache keys on the package's own sources only).
+The protocol and its checker follow the project's controllers
+(:mod:`workbench.controllers.base`: what a compiled controller declares, and
+:func:`~workbench.controllers.base.check_compiled`, which refuses a malformed one with a
+:class:`TypeError` naming what is wrong before any compiled code sees it); the registry
+follows pydy's code generators (``pydy.codegen.ode_function_generators``: a base class
+``ODEFunctionGenerator`` whose subclasses are kept in a dict by name, and a
+``generator=`` option that takes a name from it). :data:`LAWS` maps every name to its law,
+:func:`register` adds one after :func:`check_law` has checked it, and :func:`get_law` is what
+every caller asks. A new law is one module (its guards and its :class:`FrictionLaw`) plus its
+symbolic law; a law defined outside the package (a test, a user's module) is registered the
+same way, and its compiled code is then built per process (numba's disk cache keys on the
+package's own sources only).
+
+Adding a law (Dahl's, GMS, ...)
+-------------------------------
+1. Its symbolic law: a function returning
+   :func:`workbench.symbolic.friction_laws.law_namespace` (the accelerations per generated
+   mode, its force, its added states with their rates per mode and rest values).
+2. Its guards: templates ``classify``, ``triggered``, ``gfun`` (:data:`GUARD_TEMPLATES`,
+   decorated with :func:`workbench._jit.template`) in a module with the global ``model`` and
+   a tuple ``TEMPLATES`` listing them after the shared pieces they call
+   (:mod:`workbench.model.friction.common`: the pressure force, the end stop, the
+   normalisation), imported into that module by name.
+3. A :class:`FrictionLaw` subclass naming both, with what differs from the defaults (its
+   modes, relations, continuous-time frictions, substep advice, ...), and :func:`register`
+   of an instance. ``ModelOptions(friction=name)`` then selects it in every caller: the
+   generated model, :func:`workbench.simulate` (and its batch path), the accuracy budget,
+   :func:`workbench.linearize`, ``Plant.to_nlsys``, the studies and the C/FMU export.
+
+``tests/model/test_friction_registry.py`` does exactly this for the Dahl law, from the test
+file alone, and runs it in :func:`workbench.simulate` and :func:`workbench.linearize`.
 
 Examples
 --------
@@ -65,7 +93,7 @@ CONTINUOUS = ("tanh", "viscous")
 _OPS = {"<": lambda a, b: a < b, "<=": lambda a, b: a <= b, ">": lambda a, b: a > b,
         ">=": lambda a, b: a >= b}
 _METHODS = ("derive", "check_params", "stable_substeps", "nsub_advice", "after_run",
-            "rest_stiffness", "settle")
+            "rest_stiffness", "held_states", "settle")
 
 
 class FrictionLaw:
@@ -105,6 +133,9 @@ class FrictionLaw:
     substep_margin : float
         The fraction of its stability limit up to which the accuracy budget lets a run go
         (:meth:`nsub_advice`) [-].
+    static : str
+        The parameter of its static level [N]: the pressure force at which a slider at rest
+        breaks away (``"Fsfmax"`` for Eq. 22, ``"Fs"`` for the Stribeck and LuGre laws).
     """
 
     name: str = ""
@@ -116,6 +147,7 @@ class FrictionLaw:
     coulomb: tuple = ("Fdf",)
     slider_states: tuple = ()
     substep_margin: float = 1.0
+    static: str = "Fsfmax"
 
     def __repr__(self):
         return f"<friction law {self.name!r}: {self.title}>"
@@ -147,6 +179,14 @@ class FrictionLaw:
         stable up to the speed `v_max` [m/s] (1: a law without fast dynamics of its own)."""
         return 1
 
+    @property
+    def stiff(self) -> bool:
+        """Whether the law has fast dynamics of its own (it overrides
+        :meth:`stable_substeps`, as LuGre's bristles do): a study that fixes the substeps of
+        its runs (:func:`workbench.design.robust.option_cases`) gives such a law as many as
+        :meth:`stable_substeps` asks, and leaves the others to the accuracy budget."""
+        return type(self).stable_substeps is not FrictionLaw.stable_substeps
+
     def nsub_advice(self, params, v_max: float, Ts: float) -> int:
         """The law's advice to the accuracy budget (:mod:`workbench.model.accuracy`): the
         substeps it needs up to the probe's top speed `v_max` [m/s] with its margin,
@@ -162,6 +202,12 @@ class FrictionLaw:
         """The stiffness [N/m] the law adds to the slider at rest (its linearisation about
         v = 0), for :func:`workbench.linear.natural_frequency_estimate`: 0 by default."""
         return 0.0
+
+    def held_states(self, params, fp: float) -> tuple:
+        """The values of the law's own states (in the model's order, from
+        ``model.FRICTION_STATE``) of a slider held at rest by the pressure force `fp` [N]:
+        () for a law without states."""
+        return ()
 
     def settle(self, plant, x, u: float):
         """The state `x` (a float array) with the law's own states at their steady state for
@@ -214,6 +260,10 @@ def _check_names(law) -> None:
     coulomb = getattr(law, "coulomb", None)
     if not isinstance(coulomb, tuple) or not set(coulomb) <= set(PARAM_ORDER):
         raise _fail(law, f"coulomb must be a tuple of ServoParams fields, got {coulomb!r}")
+    static = getattr(law, "static", None)
+    if static not in PARAM_ORDER:
+        raise _fail(law, f"static must be the ServoParams field of its static level, got "
+                         f"{static!r}")
     sl = getattr(law, "slider_states", None)
     if not isinstance(sl, tuple) or not all(isinstance(s, str) for s in sl):
         raise _fail(law, f"slider_states must be a tuple of state names, got {sl!r}")

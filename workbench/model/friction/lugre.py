@@ -175,6 +175,7 @@ class LuGre(FrictionLaw):
     coulomb = ()
     slider_states = ("zb",)
     substep_margin = SUBSTEP_MARGIN
+    static = "Fs"
 
     def derive(self):
         """The symbolic law (:func:`workbench.symbolic.friction_laws.lugre_model`)."""
@@ -193,6 +194,11 @@ class LuGre(FrictionLaw):
     def rest_stiffness(self, params) -> float:
         """The bristle stiffness ``sigma0`` [N/m]: at rest the slider sits on its bristles."""
         return params.sigma0
+
+    def held_states(self, params, fp: float) -> tuple:
+        """The bristle deflection that carries the pressure force `fp` [N] at rest,
+        ``fp / sigma0`` [m] (at v = 0 the law's force is ``sigma0 zb``)."""
+        return (fp / params.sigma0,)
 
     def settle(self, plant, x, u: float):
         """`x` with the bristle deflection at its steady state (``dzb/dt = 0``) for the speed

@@ -74,6 +74,7 @@ class Stribeck(FrictionLaw):
     guards = sys.modules[__name__]
     modes = ("stick", "slip", "endstop")
     coulomb = ("Fc", "Fs")
+    static = "Fs"
 
     def derive(self):
         """The symbolic law (:func:`workbench.symbolic.friction_laws.stribeck_model`)."""
