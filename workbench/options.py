@@ -111,11 +111,12 @@ class ModelOptions:
         ``L0 - |x_v|``, so the flows are continuous at 5 V and the rest state is at u = 5 V
         (:mod:`workbench.symbolic.centre`). No added state.
     friction : {"zeroband", "zeroband_stop", "stribeck", "lugre"} or a registered law
-        The friction law (:mod:`workbench.model.friction`). ``"zeroband"``: Eq. 22 with the instant re-stick.
-        ``"zeroband_stop"``: Eq. 22 with the sliding force ``F_stop`` inside the band once
-        broken away, re-stick only at v = 0. ``"stribeck"``: the Stribeck curve (``Fc``,
-        ``Fs``, ``vs``, ``sigma2``) with a stick mode (breakaway at ``Fs``, re-stick when v
-        crosses 0). ``"lugre"``: the LuGre law, continuous, with the bristle deflection ``zb``
+        The friction law (:mod:`workbench.model.friction`: the registered laws, these four
+        and any :func:`~workbench.model.friction.register` adds). ``"zeroband"``: Eq. 22 with
+        the instant re-stick. ``"zeroband_stop"``: Eq. 22 with the sliding force ``F_stop``
+        inside the band once broken away, re-stick only at v = 0. ``"stribeck"``: the
+        Stribeck curve (``Fc``, ``Fs``, ``vs``, ``sigma2``) with a stick mode (breakaway at
+        ``Fs``, re-stick when v crosses 0). ``"lugre"``: the LuGre law, continuous, with the bristle deflection ``zb``
         [m] as an added state (``sigma0``, ``sigma1``). See
         :mod:`workbench.symbolic.friction_laws`.
     """

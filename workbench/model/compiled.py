@@ -39,10 +39,10 @@ def model_tag(model) -> str:
 def kernels(model, tag: str | None = None) -> SimpleNamespace:
     """The compiled friction guards and integrator of the generated model module `model`.
 
-    Returns a namespace with ``model``, ``law`` (its :class:`~workbench.model.friction.FrictionLaw`),
-    ``classify``, ``triggered``, ``gfun``, ``rk4``, ``advance``, ``march``, ``rhs_at``,
-    ``rhs_smooth``, ``tag`` and ``cacheable`` (whether code built on it may be cached on disk:
-    the law is package code)."""
+    Returns a namespace with ``model``, ``law`` (its
+    :class:`~workbench.model.friction.FrictionLaw`), ``classify``, ``triggered``, ``gfun``,
+    ``rk4``, ``advance``, ``march``, ``rhs_at``, ``rhs_smooth``, ``tag`` and ``cacheable``
+    (whether code built on it may be cached on disk: the law is package code)."""
     law = get_law(getattr(model, "FRICTION", "zeroband"))
     cacheable = is_builtin(law)
     tag = tag or model_tag(model)

@@ -170,6 +170,10 @@ def _announce_compile(kern, kernel, fn, what: str, label=None) -> None:
     if not kernel_is_builtin(kernel):
         announce((kern.tag, id(kernel), what), f"compiling the {what} for your controller "
                  f"{name} on {model} (about {COMPILE_S['user']:.0f} s, once per process)")
+    elif not kern.cacheable:           # a friction law from outside the package
+        announce((kern.tag, name, what), f"compiling the {what} for {name} on {model} with "
+                 f"the friction law {kern.law.name!r} (about "
+                 f"{COMPILE_S['loop'] + COMPILE_S['plant']:.0f} s, once per process)")
     elif not is_cached(fn):
         secs = COMPILE_S["loop"] + (0.0 if is_cached(kern.advance) else COMPILE_S["plant"])
         announce((kern.tag, name, what), f"compiling the {what} for {name} on {model} "

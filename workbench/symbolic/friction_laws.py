@@ -36,8 +36,9 @@ Each law's *model* (:func:`zeroband_model`, :func:`zeroband_stop_model`,
 :func:`stribeck_model`, :func:`lugre_model`: :func:`law_namespace`) is what the assembled model
 needs (the accelerations per friction mode, the added state, its rates); the numeric law
 (:mod:`workbench.model.friction`) names it in its ``derive()``, which the assembled model asks
-(:func:`workbench.symbolic.model.assemble`, through :attr:`workbench.ModelOptions.law`). :func:`derive_stribeck`, :func:`derive_lugre` and
-:func:`derive_zeroband_stop` are the step-by-step derivations with their checks.
+(:func:`workbench.symbolic.model.assemble`, through :attr:`workbench.ModelOptions.law`).
+:func:`derive_stribeck`, :func:`derive_lugre` and :func:`derive_zeroband_stop` are the
+step-by-step derivations with their checks.
 """
 from __future__ import annotations
 
@@ -50,7 +51,8 @@ from .symbols import P, v
 
 __all__ = ["zb", "LUGRE_STATES", "stribeck_g", "stribeck_curve", "stribeck_law",
            "zeroband_stop_law", "lugre_rates", "law_namespace", "zeroband_model",
-           "zeroband_stop_model", "stribeck_model", "lugre_model", "derive_stribeck", "derive_lugre", "derive_zeroband_stop", "RK4_REAL_LIMIT"]
+           "zeroband_stop_model", "stribeck_model", "lugre_model", "derive_stribeck",
+           "derive_lugre", "derive_zeroband_stop", "RK4_REAL_LIMIT"]
 
 #: Mean bristle deflection of the LuGre law [m]: the state it adds.
 zb = sp.Symbol("z_b", real=True)

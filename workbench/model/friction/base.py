@@ -345,6 +345,8 @@ def get_law(name: str):
 
 
 def is_builtin(law) -> bool:
-    """True for a law whose guards are package code (its compiled code may be cached on
-    disk: the cache folder is keyed by the package's sources)."""
-    return law.guards.__name__.startswith("workbench.model.friction.")
+    """True for a law whose class and guards are package code (its generated model and
+    compiled code may be cached on disk: the cache folder is keyed by the package's sources);
+    a law of a user's or a test's, even one reusing the package's guards, is not."""
+    pkg = "workbench.model.friction."
+    return law.guards.__name__.startswith(pkg) and type(law).__module__.startswith(pkg)
