@@ -199,7 +199,6 @@ def dahl():
     return wb.Plant(LUGRE_AS_DAHL, model={"friction": "dahl"})
 
 
-@pytest.mark.slow
 def test_a_law_from_a_test_file_runs_in_simulate(dahl):
     """The Dahl law, registered above, runs in wb.simulate: its generated model has its state,
     the accuracy budget takes its substep advice, the loop calls its after-run hook with the
@@ -225,7 +224,6 @@ def test_a_law_from_a_test_file_runs_in_simulate(dahl):
     assert x[dahl.model.X_ZD] == LUGRE_AS_DAHL.A * 1e4 / LUGRE_AS_DAHL.sigma0
 
 
-@pytest.mark.slow
 def test_a_law_from_a_test_file_runs_in_linearize(dahl):
     """wb.linearize of the Dahl model: the bristle pair (named by the law's slider_states),
     its stiffness in the natural-frequency estimate (rest_stiffness), the same matrices as
