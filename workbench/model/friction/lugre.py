@@ -1,6 +1,6 @@
 """The hybrid guards of the friction law ``"lugre"``: a continuous law and the end stops.
 
-Templates bound to a generated model (see :mod:`workbench.model.friction`). The LuGre law is
+Templates bound to a generated model (see :mod:`.zeroband`). The LuGre law is
 continuous in the state (the bristle deflection ``zb`` is the model's state
 ``model.FRICTION_STATE``), so it has one mode of motion, with the code ``SLIP``; the plant's
 end stops are the other:
@@ -14,17 +14,24 @@ endstop   held at a stop (v = 0; the bristles keep their deflection) while the n
           points into the stop; released the moment it points back into the stroke
 ========  ==========================================================================
 
-:func:`lugre_nsub` says how many RK4 substeps per sample the bristle dynamics need.
+:func:`lugre_nsub` says how many RK4 substeps per sample the bristle dynamics need;
+:data:`LAW` is the law's :class:`~workbench.model.friction.base.FrictionLaw`, which gives that
+advice to the accuracy budget and checks every run's peak speed against it.
 """
 from __future__ import annotations
 
 import math
+import sys
+import warnings
 
-from .._jit import template
-from .friction_common import held_at, pressure_force, sign, stop_gap, stop_mode
+from ..._checks import number
+from ...params import ServoParams
+from ..._jit import template
+from .base import FrictionLaw
+from .common import held_at, pressure_force, sign, stop_gap, stop_mode  # noqa: F401
 
 __all__ = ["classify", "triggered", "gfun", "TEMPLATES", "lugre_nsub", "RK4_REAL_LIMIT",
-           "SubstepWarning", "check_substep", "SUBSTEP_MARGIN", "nsub_advice"]
+           "SubstepWarning", "check_substep", "SUBSTEP_MARGIN", "LuGre", "LAW"]
 
 #: Bound by specialisation: the generated model module.
 model = None
@@ -50,7 +57,7 @@ def classify(x, p):
     w = held_at(x, p)
     if w != 0.0:
         return stop_mode(x, p, w, -w * net_force(x, p) > 0.0, model.SLIP)
-    return model.SLIP, sign(x[1]), x
+    return model.SLIP, sign(x[model.X_V]), x
 
 
 @template
@@ -106,8 +113,6 @@ def lugre_nsub(params, v_max: float, Ts: float = 1e-3, margin: float = 1.0) -> i
     >>> lugre_nsub(p, 0.125), lugre_nsub(p, 0.47), lugre_nsub(p, 0.61)   # [m/s]
     (1, 3, 4)
     """
-    from .._checks import number
-    from ..params import ServoParams
     params = ServoParams.coerce(params)
     v_max = number("v_max", v_max, "m/s", positive=True)
     Ts = number("Ts", Ts, "s", positive=True)
@@ -117,13 +122,6 @@ def lugre_nsub(params, v_max: float, Ts: float = 1e-3, margin: float = 1.0) -> i
     slide = params.sigma0 * v_max / params.Fc * Ts * margin / -RK4_REAL_LIMIT
     pair = math.sqrt(params.sigma0 / params.mass) * Ts * margin / 2.6
     return max(1, math.ceil(max(slide, pair)))
-
-
-def nsub_advice(params, v_max: float, Ts: float) -> int:
-    """The law's advice to the accuracy budget (:mod:`workbench.model.accuracy`): the
-    substeps its bristles need up to the speed `v_max` [m/s], with the margin that
-    :func:`check_substep` keeps (:data:`SUBSTEP_MARGIN`)."""
-    return lugre_nsub(params, max(v_max, 1e-6) / SUBSTEP_MARGIN, Ts)
 
 
 class SubstepWarning(UserWarning):
@@ -152,7 +150,6 @@ def check_substep(params, v_peak: float, Ts: float, nsub: int) -> None:
     >>> print(w[0].message)
     the LuGre law's bristles are stable with nsub = 3 only up to 0.48 m/s, and the run reached 0.5 m/s: its bristle state may have settled wrong; use nsub >= 4 (lugre_nsub)
     """
-    import warnings
     h = Ts / nsub
     v_lim = -RK4_REAL_LIMIT * params.Fc / (params.sigma0 * h)
     if v_peak >= SUBSTEP_MARGIN * v_lim:
@@ -161,3 +158,71 @@ def check_substep(params, v_peak: float, Ts: float, nsub: int) -> None:
                       f"{v_lim:.3g} m/s, and the run reached {v_peak:.3g} m/s: its bristle "
                       f"state may have settled wrong; use nsub >= {need} (lugre_nsub)",
                       SubstepWarning, stacklevel=3)
+
+
+class LuGre(FrictionLaw):
+    """The LuGre law (module notes): continuous, with the bristle deflection ``zb`` [m] as its
+    state. Its substep advice is :func:`lugre_nsub` (the accuracy budget keeps the margin
+    :data:`SUBSTEP_MARGIN`, which :func:`check_substep` checks after every run); at rest the
+    slider sits on its bristles, stiffness ``sigma0``; its only continuous-time friction is
+    itself."""
+
+    name = "lugre"
+    title = "the LuGre law"
+    guards = sys.modules[__name__]
+    modes = ("slip", "endstop")
+    continuous = ("lugre",)
+    coulomb = ()
+    slider_states = ("zb",)
+    substep_margin = SUBSTEP_MARGIN
+    static = "Fs"
+
+    def derive(self):
+        """The symbolic law (:func:`workbench.symbolic.friction_laws.lugre_model`)."""
+        from ...symbolic.friction_laws import lugre_model        # sympy: on first use
+        return lugre_model()
+
+    def stable_substeps(self, params, v_max: float, Ts: float = 1e-3) -> int:
+        """:func:`lugre_nsub`."""
+        return lugre_nsub(params, v_max, Ts)
+
+    def after_run(self, params, v_peak: float, Ts: float, nsub: int) -> None:
+        """:func:`check_substep`: warn when the run's peak speed reached the bristles' RK4
+        limit for its substep."""
+        check_substep(params, v_peak, Ts, nsub)
+
+    def rest_stiffness(self, params) -> float:
+        """The bristle stiffness ``sigma0`` [N/m]: at rest the slider sits on its bristles."""
+        return params.sigma0
+
+    def held_states(self, params, fp: float) -> tuple:
+        """The bristle deflection that carries the pressure force `fp` [N] at rest,
+        ``fp / sigma0`` [m] (at v = 0 the law's force is ``sigma0 zb``)."""
+        return (fp / params.sigma0,)
+
+    def settle(self, plant, x, u: float):
+        """`x` with the bristle deflection at its steady state (``dzb/dt = 0``) for the speed
+        and pressures of `x` under the command u [V], by bisection on the model's own rate
+        (200 halvings of +/- twice the larger static level over sigma0)."""
+        params = plant.params
+        k = plant.model.FRICTION_STATE
+        hi = 2.0 * max(params.Fs, params.Fsfmax) / params.sigma0
+        lo, up = -hi, hi
+
+        def rate(z):
+            x[k] = z
+            return plant.rhs(x, u)[k]
+        r_lo = rate(lo)
+        for _ in range(200):
+            mid = 0.5 * (lo + up)
+            r_mid = rate(mid)
+            if (r_mid > 0) == (r_lo > 0):
+                lo, r_lo = mid, r_mid
+            else:
+                up = mid
+        x[k] = 0.5 * (lo + up)
+        return x
+
+
+#: The law (registered by :mod:`workbench.model.friction`).
+LAW = LuGre()
