@@ -207,18 +207,11 @@ def _module_path(name: str) -> Path:
 
 
 #: Modules without ``__all__``, with the reason.
-NO_ALL = {
-    "workbench.linear.plant": "its names are listed in workbench.linear.__all__; it is being "
-                              "reworked in another branch (the friction laws), and its own "
-                              "__all__ is left to that work",
-}
+NO_ALL: dict = {}
 
 #: Module -> {name: reason}: public-looking names deliberately not in ``__all__``.
 EXCLUDED = {
-    "workbench.model.plant": {"check_step": "a helper of Plant.step; the module is being "
-                                            "reworked in another branch (the friction laws)"},
-    "workbench.model.friction": {"sign": "an inline helper template of the guards"},
-    "workbench.model.friction_lugre": {"net_force": "an inline helper template of the guards"},
+    "workbench.model.friction.lugre": {"net_force": "an inline helper template of the guards"},
 }
 
 
