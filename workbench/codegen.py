@@ -408,16 +408,10 @@ def state_index_names(names) -> tuple:
     return out
 
 
-def generate_source(options=None) -> str:
-    """The full text of the generated model module (deterministic): the base model
-    (``_generated.py``) or a combination of model options (:class:`workbench.ModelOptions`;
-    :mod:`workbench.model.variants` writes and imports those)."""
-    from .options import ModelOptions
-    options = ModelOptions.coerce(options)
-    d = derive(options)
-    states = d.states
-    nx = len(states)
-    modes = tuple(d.f_all[SIDES[0]])           # the friction law's generated modes
+def _header_source(options, d, modes) -> list:
+    """The module docstring, imports and constants (sides, modes, sizes, options, the state
+    and parameter indices, mode codes, flow paths) of a generated model, as lines."""
+    nx = len(d.states)
     porder = ", ".join(PARAM_ORDER)
     title = ("Numeric model generated from workbench.symbolic by workbench.codegen."
              if options.is_base else
@@ -481,8 +475,15 @@ def generate_source(options=None) -> str:
     parts += [f"MODE_NAMES = {tuple(MODE_CODES)!r}", ""]
     parts += ["#: The four flow paths and, per side, which are orifices and which gap leaks.",
               f"PATHS = {PATHS!r}", f"PATH_KINDS = {d.path_kinds or PATH_KINDS!r}", ""]
-    xdoc = (f"x = ({', '.join(f'{n} [{u}]' for n, u in zip(d.state_names, d.state_units))})"
-            " a tuple")
+    return parts
+
+
+def _side_sources(d, modes, xdoc) -> tuple[list, list]:
+    """Per valve side: the mode right-hand sides, flows, path flows and slip Jacobian, as
+    source lines; and the number of derived values each side's functions take."""
+    states = d.states
+    nx = len(states)
+    parts = []
     counts = []
     for side in SIDES:
         docs = {mode: (f"dx/dt on the {side} valve side in the {mode} friction mode.", xdoc,
@@ -511,12 +512,13 @@ def generate_source(options=None) -> str:
             f"Jacobian [df/dx | df/du] ({nx} x {nx + 1}) of the slip-mode f on the {side} side."
             "\n\n    Friction enters as its viscous part. Arguments: x, u, s_v, p.\n    ",
             shape=(nx, nx + 1), states=states), ""]
-    parts += ["", _derived_source(counts), ""]
-    parts += ["", _side_source(d.side_state), ""]
-    parts += ["", _rest_source(d), ""]
-    parts += ["", _dispatch_source(modes), ""]
-    parts += ["", _state_helpers_source(nx), ""]
-    # primitives, for plots and tests
+    return parts, counts
+
+
+def _primitives_source(d) -> list:
+    """The primitives (valve area, orifice and gap flows, pressure force, volumes) for plots
+    and tests, as source lines."""
+    parts = []
     a = sp.Symbol("a", nonnegative=True)
     from .symbolic.valve import a as a_sym
     parts += ["", _function("valve_area", ["a", "p"], [d.valve.area_si.subs(a_sym, a)],
@@ -536,6 +538,28 @@ def generate_source(options=None) -> str:
     parts += ["", _function("volumes", ["y", "p"], [d.Va, d.Vb],
                             "Chamber volumes (Va, Vb) [m^3] at position y [m] (Eq. 36).\n    "),
               ""]
+    return parts
+
+
+def generate_source(options=None) -> str:
+    """The full text of the generated model module (deterministic): the base model
+    (``_generated.py``) or a combination of model options (:class:`workbench.ModelOptions`;
+    :mod:`workbench.model.variants` writes and imports those)."""
+    from .options import ModelOptions
+    options = ModelOptions.coerce(options)
+    d = derive(options)
+    modes = tuple(d.f_all[SIDES[0]])           # the friction law's generated modes
+    parts = _header_source(options, d, modes)
+    xdoc = (f"x = ({', '.join(f'{n} [{u}]' for n, u in zip(d.state_names, d.state_units))})"
+            " a tuple")
+    side_parts, counts = _side_sources(d, modes, xdoc)
+    parts += side_parts
+    parts += ["", _derived_source(counts), ""]
+    parts += ["", _side_source(d.side_state), ""]
+    parts += ["", _rest_source(d), ""]
+    parts += ["", _dispatch_source(modes), ""]
+    parts += ["", _state_helpers_source(len(d.states)), ""]
+    parts += _primitives_source(d)
     text, n_consts = _pad_consts("\n".join(parts).rstrip() + "\n")
     text = text.replace("@n_consts@", str(n_consts), 1)
     text = text.replace("@n_derived@", str(sum(counts)), 1)
