@@ -238,17 +238,9 @@ def _zero_band(fs, res_c, f_c):
 
 
 # ------------------------------------------------------------------ 3. creeping test
-def _creep(fs):
-    p = wb.ServoParams.consistent()
-    test = ident.creeping_test(p, du=CREEP_DU, t_end=12.0, rng=SEED)
-    ca = test.analyse()
+def _creep_traces(fs, p, test, ca, true_starts):
+    """Figure creep_traces: the main creeping run, whole and zoomed on a few crawls."""
     t = test.t
-    true_starts = test.true_crawl_starts()
-    fs.csv("creep_crawls", {"t_start": t[ca.starts], "t_end": t[ca.ends],
-                            "dp_start": ca.dp_start, "dp_end": ca.dp_end,
-                            "distance": test.z[ca.ends] - test.z[ca.starts]},
-           header=f"crawls found in the creeping test (consistent preset, u = 5 + {CREEP_DU} V)"
-                  "\nt [s], dp = Pa - Pb [Pa] at the crawl start/end, distance (measured) [m]")
     fig, axs = plt.subplots(3, 2, figsize=SIZES["grid"], sharex="col")
     full = slice(0, ca.motion_end + 200)
     a, b = 5.0, 5.25
@@ -310,17 +302,11 @@ def _creep(fs):
     fs.save(fig, "creep_traces",
             "Creeping test on the model: position, pressures and, zoomed, the crawls (velocity "
             "humps, pressure arches) with the detected crawl boundaries")
-    numbers = dict(du_V=CREEP_DU, Fsfmax_N=round(ca.Fsfmax, 3), F_stop_N=round(ca.F_stop, 3),
-                   F_stop_min_N=round(ca.F_stop_min, 3), F_first_motion_N=round(ca.F_first, 3),
-                   n_crawls_detected=ca.n_crawls,
-                   n_crawls_true=int(np.sum(true_starts <= ca.motion_end)),
-                   crawl_period_ms=round(ca.crawl_period * 1e3, 1),
-                   creep_speed_mm_s=round(ca.creep_speed * 1e3, 2),
-                   first_motion_s=dict(detected=round(t[ca.first_motion], 3),
-                                       true=round(float(t[np.argmax(test.v > 0)]), 3)))
-    fs.numbers["creep"] = numbers
 
-    # charge-rate sweep
+
+def _creep_sweep(fs, p):
+    """The creeping test at each charge rate of CREEP_SWEEP: the table rows, the columns of
+    creep_rates.csv (written here), and the fastest run with its analysis."""
     rows, cols = [], {k: [] for k in ("du", "F_break", "F_first", "F_stop", "F_stop_min",
                                       "speed", "period", "slip_fraction")}
     for du in CREEP_SWEEP:
@@ -341,6 +327,11 @@ def _creep(fs):
            "breakaway (median of crawl starts), first-motion, median and smallest stop force "
            "[N], mean creep speed [m/s], median "
            "crawl duration [s], fraction of samples in slip")
+    return rows, cols, fast, fast_a
+
+
+def _creep_rates_figure(fs, p, cols):
+    """Figure creep_rates: the creep forces, speed and crawl duration against du."""
     fig, axs = plt.subplots(1, 2, figsize=SIZES["wide"])
     du = np.array(cols["du"])
     ax = axs[0]
@@ -371,9 +362,10 @@ def _creep(fs):
     fs.save(fig, "creep_rates",
             "Creeping test against the charge rate: breakaway and stop forces, creep speed "
             "and crawl duration")
-    fs.numbers["creep_sweep_F_stop_min_N"] = {f"{d:g}": round(x, 3)
-                                              for d, x in zip(du, cols["F_stop_min"])}
-    # the numbers the prose quotes, from the runs above
+
+
+def _creep_prose(fs, p, test, ca, rows, fast, fast_a):
+    """The creeping-test section: its numbers from the runs, each checked by a claim."""
     hump = np.percentile((ca.ends - ca.starts) * test.sensor.Ts * 1e3, [25, 75])
     du_fast, v_fast = max(CREEP_SWEEP), float(np.abs(fast.v).max())
     f_stops = fast_a.dp_end * p.A
@@ -415,6 +407,37 @@ def _creep(fs):
                      "creep speed [mm/s]", "crawl [ms]", "slip fraction", "crawls"], rows))
 
 
+def _creep(fs):
+    p = wb.ServoParams.consistent()
+    test = ident.creeping_test(p, du=CREEP_DU, t_end=12.0, rng=SEED)
+    ca = test.analyse()
+    t = test.t
+    true_starts = test.true_crawl_starts()
+    fs.csv("creep_crawls", {"t_start": t[ca.starts], "t_end": t[ca.ends],
+                            "dp_start": ca.dp_start, "dp_end": ca.dp_end,
+                            "distance": test.z[ca.ends] - test.z[ca.starts]},
+           header=f"crawls found in the creeping test (consistent preset, u = 5 + {CREEP_DU} V)"
+                  "\nt [s], dp = Pa - Pb [Pa] at the crawl start/end, distance (measured) [m]")
+    _creep_traces(fs, p, test, ca, true_starts)
+    numbers = dict(du_V=CREEP_DU, Fsfmax_N=round(ca.Fsfmax, 3), F_stop_N=round(ca.F_stop, 3),
+                   F_stop_min_N=round(ca.F_stop_min, 3), F_first_motion_N=round(ca.F_first, 3),
+                   n_crawls_detected=ca.n_crawls,
+                   n_crawls_true=int(np.sum(true_starts <= ca.motion_end)),
+                   crawl_period_ms=round(ca.crawl_period * 1e3, 1),
+                   creep_speed_mm_s=round(ca.creep_speed * 1e3, 2),
+                   first_motion_s=dict(detected=round(t[ca.first_motion], 3),
+                                       true=round(float(t[np.argmax(test.v > 0)]), 3)))
+    fs.numbers["creep"] = numbers
+
+    # charge-rate sweep
+    rows, cols, fast, fast_a = _creep_sweep(fs, p)
+    _creep_rates_figure(fs, p, cols)
+    fs.numbers["creep_sweep_F_stop_min_N"] = {f"{d:g}": round(x, 3)
+                                              for d, x in zip(cols["du"], cols["F_stop_min"])}
+    # the numbers the prose quotes, from the runs above
+    _creep_prose(fs, p, test, ca, rows, fast, fast_a)
+
+
 # ------------------------------------------------------------------ 4. friction fit
 #: Top of the friction-force axes [N]: the laws reach 55 N, the legends sit above them.
 F_TOP = 85.0
@@ -423,6 +446,60 @@ F_TOP = 85.0
 def _law(fdf, beta, nd=3):
     """A sliding-friction law F = Fdf + beta v as a legend text, with units."""
     return f"{fdf:.{nd}f} N + {beta:.{nd}f} N s/m x v"
+
+
+def _friction_figure(fs, p, idf, t1):
+    """Figure friction_fit: the constant-pressure tests, the fit on the simulator, and Table 1."""
+    fig, axs = plt.subplots(1, 3, figsize=SIZES["wide"])
+    ax = axs[0]
+    for i, (run, sp) in enumerate(zip(idf.runs, idf.speeds)):
+        m = slice(0, sp.window.stop + 60)
+        ax.plot(run.t[m], sp.v_hat[m], color=f"C{i}", lw=0.7,
+                label=f"dp = {run.dp_set * 1e-3:.1f} kPa")
+        ax.plot(run.t[sp.window], np.full(sp.window.stop - sp.window.start, sp.v), "k", lw=1.5)
+    ax.plot([], [], "k", lw=1.5, label="steady window, mean")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("KF velocity [m/s]")
+    ax.set_title("Constant-pressure tests: KF velocity")
+    ax.set_ylim(-0.05, 0.8)                    # room for the legend above the traces
+    ax.legend(loc="upper center", ncol=2)
+    ax = axs[1]
+    vv = np.linspace(0, 0.55, 200)
+    ax.plot([s.v for s in idf.speeds], [s.force for s in idf.speeds], "o", color="C0",
+            label="tests (KF speed, A mean dp)")
+    ax.plot(vv, idf.fit.predict(vv), "C0-", lw=1,
+            label=f"fit: {_law(idf.fit.Fdf, idf.fit.beta)}")
+    vs = vv[vv > p.Dv]
+    ax.plot(vs, p.Fdf + p.beta * vs, "k--", lw=1, label="true slip law (|v| > Dv)")
+    ax.plot([0, p.Dv, p.Dv], [p.Fsfmax, p.Fsfmax, 0], "k:", lw=1,
+            label="zero band: static law up to Fsfmax")
+    ax.plot([0], [idf.estimates["Fsfmax"]], "r^", label="Fsfmax from the creeping test")
+    ax.set_xlabel("speed [m/s]")
+    ax.set_ylabel("friction force [N]")
+    ax.set_title("Friction fit on the simulator")
+    ax.set_ylim(0, F_TOP)
+    ax.legend(loc="upper left")
+    ax = axs[2]
+    vv = np.linspace(0, 0.65, 200)
+    ax.plot(ident.TABLE1_SPEED, ident.TABLE1_AREA * ident.TABLE1_PRESSURE, "o", color="C1",
+            label="Table 1 (490.87 mm^2 x p)")
+    ax.plot(vv, t1.predict(vv), "C1-", lw=1,
+            label=f"least squares: {_law(t1.Fdf, t1.beta, 2)}")
+    ax.plot(vv, 26.298 + 44.898 * vv, "k--", lw=1, label=f"consistent: {_law(26.298, 44.898)}")
+    ax.plot(vv, 2.6298 + 4.4898 * vv, "C3:", lw=1.5,
+            label=f"Table 2 printed: {_law(2.6298, 4.4898, 4)}")
+    ax.plot([0], [ident.TABLE1_AREA * ident.FIG10_PRESSURE["breakaway"]], "k^",
+            label="Fig. 10 breakaway, 0.065 MPa")
+    ax.plot([0], [ident.TABLE1_AREA * ident.FIG10_PRESSURE["stop"]], "kv",
+            label="Fig. 10 stop, 0.045 MPa")
+    ax.set_xlabel("speed [m/s]")
+    ax.set_ylabel("friction force [N]")
+    ax.set_title("Table 1 and what Table 2 makes of it")
+    ax.set_ylim(0, F_TOP)
+    ax.legend(loc="upper left")
+    fs.save(fig, "friction_fit",
+            "Constant-pressure tests and the friction fit: simulated (known truth) and the "
+            "paper's Table 1")
 
 
 def _friction(fs):
@@ -476,56 +553,7 @@ def _friction(fs):
                                     rms_residual_N=round(t1.rms_residual, 3), r2=round(t1.r2, 4))
     fs.numbers["table2_reproduced_x0p1_with_pi_3p14"] = {k: round(v, 4) for k, v in t2.items()}
 
-    fig, axs = plt.subplots(1, 3, figsize=SIZES["wide"])
-    ax = axs[0]
-    for i, (run, sp) in enumerate(zip(idf.runs, idf.speeds)):
-        m = slice(0, sp.window.stop + 60)
-        ax.plot(run.t[m], sp.v_hat[m], color=f"C{i}", lw=0.7,
-                label=f"dp = {run.dp_set * 1e-3:.1f} kPa")
-        ax.plot(run.t[sp.window], np.full(sp.window.stop - sp.window.start, sp.v), "k", lw=1.5)
-    ax.plot([], [], "k", lw=1.5, label="steady window, mean")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("KF velocity [m/s]")
-    ax.set_title("Constant-pressure tests: KF velocity")
-    ax.set_ylim(-0.05, 0.8)                    # room for the legend above the traces
-    ax.legend(loc="upper center", ncol=2)
-    ax = axs[1]
-    vv = np.linspace(0, 0.55, 200)
-    ax.plot([s.v for s in idf.speeds], [s.force for s in idf.speeds], "o", color="C0",
-            label="tests (KF speed, A mean dp)")
-    ax.plot(vv, idf.fit.predict(vv), "C0-", lw=1,
-            label=f"fit: {_law(idf.fit.Fdf, idf.fit.beta)}")
-    vs = vv[vv > p.Dv]
-    ax.plot(vs, p.Fdf + p.beta * vs, "k--", lw=1, label="true slip law (|v| > Dv)")
-    ax.plot([0, p.Dv, p.Dv], [p.Fsfmax, p.Fsfmax, 0], "k:", lw=1,
-            label="zero band: static law up to Fsfmax")
-    ax.plot([0], [idf.estimates["Fsfmax"]], "r^", label="Fsfmax from the creeping test")
-    ax.set_xlabel("speed [m/s]")
-    ax.set_ylabel("friction force [N]")
-    ax.set_title("Friction fit on the simulator")
-    ax.set_ylim(0, F_TOP)
-    ax.legend(loc="upper left")
-    ax = axs[2]
-    vv = np.linspace(0, 0.65, 200)
-    ax.plot(ident.TABLE1_SPEED, ident.TABLE1_AREA * ident.TABLE1_PRESSURE, "o", color="C1",
-            label="Table 1 (490.87 mm^2 x p)")
-    ax.plot(vv, t1.predict(vv), "C1-", lw=1,
-            label=f"least squares: {_law(t1.Fdf, t1.beta, 2)}")
-    ax.plot(vv, 26.298 + 44.898 * vv, "k--", lw=1, label=f"consistent: {_law(26.298, 44.898)}")
-    ax.plot(vv, 2.6298 + 4.4898 * vv, "C3:", lw=1.5,
-            label=f"Table 2 printed: {_law(2.6298, 4.4898, 4)}")
-    ax.plot([0], [ident.TABLE1_AREA * ident.FIG10_PRESSURE["breakaway"]], "k^",
-            label="Fig. 10 breakaway, 0.065 MPa")
-    ax.plot([0], [ident.TABLE1_AREA * ident.FIG10_PRESSURE["stop"]], "kv",
-            label="Fig. 10 stop, 0.045 MPa")
-    ax.set_xlabel("speed [m/s]")
-    ax.set_ylabel("friction force [N]")
-    ax.set_title("Table 1 and what Table 2 makes of it")
-    ax.set_ylim(0, F_TOP)
-    ax.legend(loc="upper left")
-    fs.save(fig, "friction_fit",
-            "Constant-pressure tests and the friction fit: simulated (known truth) and the "
-            "paper's Table 1")
+    _friction_figure(fs, p, idf, t1)
     fs.sections.append(
         "## Friction identification\n\n"
         "Creeping test (du = 0.1 V) for Fsfmax; six constant-pressure tests at 1.02..1.5 x the "
@@ -573,6 +601,61 @@ def _activity(t, r, y, u):
                 tv_u=float(np.sum(np.abs(du))),
                 rms_du=float(np.sqrt(np.mean(du[keep] ** 2))),
                 centre_crossings=int(np.sum(np.diff(np.sign(u - 5.0)) != 0)))
+
+
+def _closed_loop_traces_figure(fs, traces):
+    """Figure closed_loop_traces: the pulse runs with the noisy sensor against the noise-free."""
+    fig, axs = plt.subplots(3, 2, figsize=SIZES["grid"], sharex=True)
+    for j, key in enumerate(["pulse: PID (Table 4)", "pulse: RBF-PID (Table 5)"]):
+        v = traces[key]
+        clean = v["noise-free"][0]
+        ax = axs[0, j]
+        ax.plot(clean.t, clean.r * 1e3, "k:", lw=1, label="reference")
+        ax.plot(clean.t, clean.y * 1e3, "k", lw=1.2, label="noise-free")
+        for vname, col in (("measured", "C0"), ("kf", "C1")):
+            ax.plot(v[vname][0].t, v[vname][0].y * 1e3, color=col, lw=0.8, ls="--")
+        ax.set_ylabel("position [mm]")
+        ax.set_title(f"{key}: position")
+        ax = axs[1, j]
+        for vname, col in (("measured", "C0"), ("kf", "C1")):
+            ax.plot(clean.t, (v[vname][0].y - clean.y) * 1e6, color=col, lw=0.8,
+                    label=FEEDS[vname])
+        ax.set_ylabel("y - y(noise-free) [um]")
+        ax.set_title("Effect of the sensor on the position")
+        ax = axs[2, j]
+        for vname, col in (("measured", "C0"), ("kf", "C1")):
+            ax.plot(clean.t, (v[vname][0].u - clean.u) * 1e3, color=col, lw=0.5,
+                    label=FEEDS[vname])
+        ax.set_ylabel("u - u(noise-free) [mV]")
+        ax.set_xlabel("time [s]")
+        ax.set_title("Effect of the sensor on the valve command")
+    plotting.legend_outside(fig, ncol=4)
+    fs.save(fig, "closed_loop_traces",
+            "Closed loop with the noisy sensor (pulse, Table 4 PID and Table 5 RBF-PID): "
+            "position, its change against the noise-free run, and the valve command")
+
+
+def _closed_loop_metrics_figure(fs, out):
+    """Figure closed_loop_metrics: IAE, TV(u) and command deviation per controller and feed."""
+    fig, axs = plt.subplots(1, 3, figsize=SIZES["wide"])
+    keys = list(out)
+    x = np.arange(len(keys))
+    for ax, (metric, label) in zip(axs, (("d_iae_pct", "IAE change [%]"),
+                                         ("d_tv_u_pct", "TV(u) change [%]"),
+                                         ("rms_u_change_mV", "RMS(u - u noise-free) [mV]"))):
+        for i, (vname, col) in enumerate((("measured", "C0"), ("kf", "C1"))):
+            ax.bar(x + (i - 0.5) * 0.38, [out[k][vname][metric] for k in keys], 0.38,
+                   color=col, label=FEEDS[vname])
+        ax.set_xticks(x, [SHORT[k] for k in keys])
+        ax.set_ylabel(label)
+        ax.axhline(0, color="k", lw=0.6)
+    plotting.legend_outside(fig, axs[0])
+    axs[0].set_title("Tracking: IAE change from the noisy sensor")
+    axs[1].set_title("Valve activity: total variation change")
+    axs[2].set_title("Command deviation from the noise-free run")
+    fs.save(fig, "closed_loop_metrics",
+            "Closed-loop metrics with the noisy sensor against the noise-free run, per "
+            "controller and variant")
 
 
 def _closed_loop(fs):
@@ -648,54 +731,9 @@ def _closed_loop(fs):
                      "dTV [%]", "RMS du [mV]", "5 V crossings", "RMS(u - u0) [mV]",
                      "zero band acc."], rows))
 
-    fig, axs = plt.subplots(3, 2, figsize=SIZES["grid"], sharex=True)
-    for j, key in enumerate(["pulse: PID (Table 4)", "pulse: RBF-PID (Table 5)"]):
-        v = traces[key]
-        clean = v["noise-free"][0]
-        ax = axs[0, j]
-        ax.plot(clean.t, clean.r * 1e3, "k:", lw=1, label="reference")
-        ax.plot(clean.t, clean.y * 1e3, "k", lw=1.2, label="noise-free")
-        for vname, col in (("measured", "C0"), ("kf", "C1")):
-            ax.plot(v[vname][0].t, v[vname][0].y * 1e3, color=col, lw=0.8, ls="--")
-        ax.set_ylabel("position [mm]")
-        ax.set_title(f"{key}: position")
-        ax = axs[1, j]
-        for vname, col in (("measured", "C0"), ("kf", "C1")):
-            ax.plot(clean.t, (v[vname][0].y - clean.y) * 1e6, color=col, lw=0.8,
-                    label=FEEDS[vname])
-        ax.set_ylabel("y - y(noise-free) [um]")
-        ax.set_title("Effect of the sensor on the position")
-        ax = axs[2, j]
-        for vname, col in (("measured", "C0"), ("kf", "C1")):
-            ax.plot(clean.t, (v[vname][0].u - clean.u) * 1e3, color=col, lw=0.5,
-                    label=FEEDS[vname])
-        ax.set_ylabel("u - u(noise-free) [mV]")
-        ax.set_xlabel("time [s]")
-        ax.set_title("Effect of the sensor on the valve command")
-    plotting.legend_outside(fig, ncol=4)
-    fs.save(fig, "closed_loop_traces",
-            "Closed loop with the noisy sensor (pulse, Table 4 PID and Table 5 RBF-PID): "
-            "position, its change against the noise-free run, and the valve command")
+    _closed_loop_traces_figure(fs, traces)
 
-    fig, axs = plt.subplots(1, 3, figsize=SIZES["wide"])
-    keys = list(out)
-    x = np.arange(len(keys))
-    for ax, (metric, label) in zip(axs, (("d_iae_pct", "IAE change [%]"),
-                                         ("d_tv_u_pct", "TV(u) change [%]"),
-                                         ("rms_u_change_mV", "RMS(u - u noise-free) [mV]"))):
-        for i, (vname, col) in enumerate((("measured", "C0"), ("kf", "C1"))):
-            ax.bar(x + (i - 0.5) * 0.38, [out[k][vname][metric] for k in keys], 0.38,
-                   color=col, label=FEEDS[vname])
-        ax.set_xticks(x, [SHORT[k] for k in keys])
-        ax.set_ylabel(label)
-        ax.axhline(0, color="k", lw=0.6)
-    plotting.legend_outside(fig, axs[0])
-    axs[0].set_title("Tracking: IAE change from the noisy sensor")
-    axs[1].set_title("Valve activity: total variation change")
-    axs[2].set_title("Command deviation from the noise-free run")
-    fs.save(fig, "closed_loop_metrics",
-            "Closed-loop metrics with the noisy sensor against the noise-free run, per "
-            "controller and variant")
+    _closed_loop_metrics_figure(fs, out)
 
 
 def build(fs) -> None:
