@@ -59,10 +59,8 @@ __all__ = ["TITLE", "build", "PRESETS", "T_END", "TS", "BAND", "SINE_PERIOD", "G
 
 
 # ----------------------------------------------------------------------------- build
-def build(fs) -> None:
-    allruns = {p: _run_all(wb.ServoParams.preset(p)) for p in PRESETS}
-
-    # ---- metrics tables
+def _metrics_tables(fs, allruns):
+    """The pulse (per edge) and sine metrics: their CSVs written, their Markdown tables."""
     pulse_rows = [r for p in PRESETS for r in _pulse_rows(p, allruns[p]["pulse"])]
     sine_rows = [r for p in PRESETS for r in _sine_rows(p, allruns[p]["sine"])]
     fs.rows_csv("metrics_pulse.csv", pulse_rows, digits=6, header=(
@@ -83,8 +81,13 @@ def build(fs) -> None:
               "max |e| period 3 [mm]"]
     md_pulse = _md_table(pulse_rows, pcols, pnames)
     md_sine = _md_table(sine_rows, scols, snames)
+    return md_pulse, md_sine
 
-    # ---- frozen gains
+
+def _frozen_and_long(fs, allruns):
+    """Per preset: the frozen-gain margins of the RBF-tuned runs (with their check against
+    workbench.linear), the plant's own sensitivities, the Table 4/6 PID margins and the long
+    runs; the frozen_* and long_* CSVs written."""
     frozen, checks, pid_refs, sens, long = {}, {}, {}, {}, {}
     for p in PRESETS:
         models = linear.RestModels(wb.ServoParams.preset(p), TS)
@@ -124,8 +127,11 @@ def build(fs) -> None:
                           "t_end [s]: IAE [m s] and end-stop time [%] of the PID and the RBF-tuned "
                           "PID; the RBF's Ki [V/m] and its frozen loop's pm [deg], gm_db [dB], "
                           "rho [-] (mid-stroke) at t_end")
+    return frozen, checks, pid_refs, sens, long
 
-    # ---- robustness
+
+def _robustness_table(fs):
+    """One parameter moved by 20 %: the rows (robustness.csv written) and the Markdown table."""
     robust = [r for p in PRESETS for r in _robust_rows(p)]
     fs.rows_csv("robustness.csv", robust, digits=6, header=(
         "PID vs RBF-tuned PID with one parameter moved; IAE over 40 s [mm s]; "
@@ -139,6 +145,12 @@ def build(fs) -> None:
               "PID edges to 1 mm", "RBF edges to 1 mm", "RBF at end stop [%]", "sine IAE PID",
               "sine IAE RBF", "RBF/PID", "sine RMS p3 PID [mm]", "sine RMS p3 RBF [mm]"]
     md_robust = _md_table(robust, rcols, rnames)
+    return robust, md_robust
+
+
+def _noise_table(fs):
+    """Measurement noise on the fed-back position: the rows (noise.csv written), the runs for
+    the figure and the Markdown table."""
     noise_rows, noise_runs = [], {}
     for p in PRESETS:
         rows, runs = _noise_rows(p)
@@ -153,8 +165,11 @@ def build(fs) -> None:
               "RMS du per sample [mV]", "edges to 1 mm", "end stop [%]", "final Ki",
               "J > 0 [% of samples]", "median J [m/V]"]
     md_noise = _md_table(noise_rows, ncols, nnames, nd=3)
+    return noise_rows, noise_runs, md_noise
 
-    # ---- figures
+
+def _figures(fs, allruns, frozen, pid_refs, long, robust, noise_runs):
+    """Every figure of the set, in the order the index lists them."""
     _fig_pulse_response(fs, allruns)
     _fig_gains(fs, allruns, "pulse", "rbf5", "pulse_gains",
                "Gains of the RBF-tuned PID on the pulse, both presets (cf. Fig. 23): Kp and Kd "
@@ -175,7 +190,10 @@ def build(fs) -> None:
     _fig_robust(fs, robust)
     _fig_noise(fs, allruns, noise_runs)
 
-    # ---- verdict, numbers
+
+def _facts_and_numbers(fs, allruns, frozen, checks, long, noise_rows):
+    """Per preset: the pulse and sine facts the text states, and the numbers written to the
+    set's numbers file."""
     facts = {}
     for p in PRESETS:
         pf = _pulse_facts(allruns[p]["pulse"], wb.ServoParams.preset(p))
@@ -214,6 +232,27 @@ def build(fs) -> None:
                    f"{'gauss' if r['noise'][0] == 'N' else 'sensor'}":
                    dict(iae=r["iae_mm_s"] / 1e3, ki_end=r["ki_end"], jac_pos_pct=r["jac_pos_pct"])
                    for r in noise_rows if r["preset"] == p})
+    return facts
+
+
+def build(fs) -> None:
+    allruns = {p: _run_all(wb.ServoParams.preset(p)) for p in PRESETS}
+
+    # ---- metrics tables
+    md_pulse, md_sine = _metrics_tables(fs, allruns)
+
+    # ---- frozen gains
+    frozen, checks, pid_refs, sens, long = _frozen_and_long(fs, allruns)
+
+    # ---- robustness
+    robust, md_robust = _robustness_table(fs)
+    noise_rows, noise_runs, md_noise = _noise_table(fs)
+
+    # ---- figures
+    _figures(fs, allruns, frozen, pid_refs, long, robust, noise_runs)
+
+    # ---- verdict, numbers
+    facts = _facts_and_numbers(fs, allruns, frozen, checks, long, noise_rows)
     verdicts = [_verdict(p, *facts[p], frozen[p]) for p in PRESETS]
     headline = _headline(facts, noise_rows, sens, long)
     fs.sections += [headline] + verdicts
