@@ -59,6 +59,36 @@ def gap_directed(P_hi, P_lo, rho, L, gp):
                          s.d_s: P["d_s"], s.d_h: P["d_s"] + P["gap"]})
 
 
+def _valve_paths(side, u_valve, clamp, ports, T_ports, centre, orf, gp, va, a_sym):
+    """The valve's opening a [V] on `side` and its four path flows (supply->A, A->exhaust,
+    supply->B, B->exhaust [kg/s]) to the port pressures `ports` (the chambers', or with
+    lines the lines'), each an orifice or a gap leak by side (:data:`PATH_KINDS`); with
+    the ``"continuous"`` centre the opening land leaks beside its orifice.
+
+    `u_valve` sets the opening (the command, or the spool's state, clamped to 5 V when
+    `clamp`); `T_ports` the upstream temperatures at the ports (None: T)."""
+    Ps, Pe, R, T = P["Ps"], P["Pe"], P["R"], P["T"]
+    a = (u_valve - 5) if side == "forward" else (5 - u_valve)
+    if clamp:                         # a state may overshoot the command range: clamp
+        a = sp.Min(a, 5)
+    L = P["L0"] + P["x_max"] * a / 5
+    S = va.area_si.subs(a_sym, a)
+    rho_e = Pe / (R * T)
+    (Qa, Qb), (Ta_, Tb_) = ports, T_ports
+    if side == "forward":
+        sa, ae = orifice_directed(Ps, Qa, S, orf, T2=Ta_), gap_directed(Qa, Pe, rho_e, L, gp)
+        sb, be = (gap_directed(Ps, Qb, Qb / (R * T), L, gp),
+                  orifice_directed(Qb, Pe, S, orf, T1=Tb_))
+    else:
+        sa, ae = (gap_directed(Ps, Qa, Qa / (R * T), L, gp),
+                  orifice_directed(Qa, Pe, S, orf, T1=Ta_))
+        sb, be = orifice_directed(Ps, Qb, S, orf, T2=Tb_), gap_directed(Qb, Pe, rho_e, L, gp)
+    if centre == "continuous":     # the opening land leaks beside its orifice
+        from .centre import opening_leaks
+        sa, ae, sb, be = opening_leaks(side, (sa, ae, sb, be), a, gp, ports=ports)
+    return a, (sa, ae, sb, be)
+
+
 def assemble(options=None):
     """Assemble f for each valve side and friction mode, for the base model or a combination
     of model options (:class:`workbench.ModelOptions`).
@@ -140,29 +170,13 @@ def assemble(options=None):
         names.append(name)
         units.append(unit)
     rest += list(law.rest)
-    Ps, Pe, R, T, kap, A = P["Ps"], P["Pe"], P["R"], P["T"], P["kappa"], P["A"]
+    R, T, kap, A = P["R"], P["T"], P["kappa"], P["A"]
     Va, Vb = volumes(y, A, P["Va0"], P["Vb0"], P["stroke"] / 2)
     s = mo.s
     f, flows, paths, opening, Ajac, Bjac = {}, {}, {}, {}, {}, {}
     for side in SIDES:
-        a = (u_valve - 5) if side == "forward" else (5 - u_valve)
-        if u_valve is not u:              # a state may overshoot the command range: clamp
-            a = sp.Min(a, 5)
-        L = P["L0"] + P["x_max"] * a / 5
-        S = va.area_si.subs(a_sym, a)
-        rho_e = Pe / (R * T)
-        (Qa, Qb), (Ta_, Tb_) = ports, T_ports
-        if side == "forward":
-            sa, ae = orifice_directed(Ps, Qa, S, orf, T2=Ta_), gap_directed(Qa, Pe, rho_e, L, gp)
-            sb, be = (gap_directed(Ps, Qb, Qb / (R * T), L, gp),
-                      orifice_directed(Qb, Pe, S, orf, T1=Tb_))
-        else:
-            sa, ae = (gap_directed(Ps, Qa, Qa / (R * T), L, gp),
-                      orifice_directed(Qa, Pe, S, orf, T1=Ta_))
-            sb, be = orifice_directed(Ps, Qb, S, orf, T2=Tb_), gap_directed(Qb, Pe, rho_e, L, gp)
-        if options.centre == "continuous":     # the opening land leaks beside its orifice
-            from .centre import opening_leaks
-            sa, ae, sb, be = opening_leaks(side, (sa, ae, sb, be), a, gp, ports=ports)
+        a, (sa, ae, sb, be) = _valve_paths(side, u_valve, u_valve is not u, ports, T_ports,
+                                           options.centre, orf, gp, va, a_sym)
         dMa, dMb = sa - ae, sb - be
         paths[side] = (sa, ae, sb, be)
         flows[side] = (dMa, dMb)
