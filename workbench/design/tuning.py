@@ -372,6 +372,51 @@ def _bounds(bounds):
     return [tuple(r) for r in b]
 
 
+def _engine(engine, workers, scheduler):
+    """The checked engine of :func:`tune` without `over`, and whether it is a named one
+    (a name, an Executor or a Dask client) rather than a callable ``engine(cost, X)``."""
+    engine = "local" if engine is None else engine
+    named = isinstance(engine, (str, cf.Executor)) or _is_dask_client(engine)
+    if named:
+        engine = check_engine(engine, scheduler)
+    elif not callable(engine):
+        raise TypeError(f"engine must be an engine name ({', '.join(ENGINES)}), a "
+                        f"concurrent.futures.Executor, a dask.distributed.Client or a callable "
+                        f"engine(cost, X), got {type(engine).__name__}")
+    elif scheduler is not None or workers is not None:
+        raise ValueError(f"workers and scheduler are for the named engines, got a callable "
+                         f"engine with workers={workers!r}, scheduler={scheduler!r}")
+    return engine, named
+
+
+def _cases(cases, reference, t_end, objective):
+    """The checked (reference, t_end, objective) triples every candidate runs."""
+    from .. import reference as refs
+    ref = refs.pulse() if reference is None else refs.as_reference(reference)
+    if cases is None:
+        cases = [(ref, t_end, objective)]
+    else:
+        cases = [(refs.as_reference(c[0]), number("t_end", c[1], "s", positive=True), c[2])
+                 for c in cases]
+        if not cases or not all(callable(c[2]) for c in cases):
+            raise TypeError("cases must be (reference, t_end, objective) triples with a "
+                            "callable objective")
+    return cases
+
+
+def _settings(bnds, maxiter, popsize, pnames, cases, linear, gm_min_db, pm_min, y0, Ts,
+              tol) -> dict:
+    """What :attr:`TuneResult.settings` records of a search."""
+    settings = dict(bounds=[[float(lo), float(hi)] for lo, hi in bnds], maxiter=maxiter,
+                    popsize=popsize, presets=pnames,
+                    cases=[dict(reference=dict(name=c[0].name, **c[0].settings), t_end=c[1],
+                                objective=_describe(c[2]))
+                           for c in cases],
+                    margins=bool(linear), gm_min_db=gm_min_db, pm_min=pm_min,
+                    y0=[float(v) for v in np.atleast_1d(y0)], Ts=Ts, tol=tol)
+    return settings
+
+
 def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int = 0,
          maxiter: int = 25, popsize: int = 10, t_end: float = 22.0, reference=None,
          margins: bool = True, gm_min_db: float = GM_MIN_DB, pm_min: float = PM_MIN_DEG,
@@ -454,7 +499,6 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
     """
     from scipy.optimize import differential_evolution
 
-    from .. import reference as refs
     from ..controllers.base import is_compiled
 
     if not callable(factory):
@@ -475,26 +519,8 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
     if not callable(objective):
         raise TypeError(f"objective must be callable objective(res), got "
                         f"{type(objective).__name__}")
-    engine = "local" if engine is None else engine
-    named = isinstance(engine, (str, cf.Executor)) or _is_dask_client(engine)
-    if named:
-        engine = check_engine(engine, scheduler)
-    elif not callable(engine):
-        raise TypeError(f"engine must be an engine name ({', '.join(ENGINES)}), a "
-                        f"concurrent.futures.Executor, a dask.distributed.Client or a callable "
-                        f"engine(cost, X), got {type(engine).__name__}")
-    elif scheduler is not None or workers is not None:
-        raise ValueError(f"workers and scheduler are for the named engines, got a callable "
-                         f"engine with workers={workers!r}, scheduler={scheduler!r}")
-    ref = refs.pulse() if reference is None else refs.as_reference(reference)
-    if cases is None:
-        cases = [(ref, t_end, objective)]
-    else:
-        cases = [(refs.as_reference(c[0]), number("t_end", c[1], "s", positive=True), c[2])
-                 for c in cases]
-        if not cases or not all(callable(c[2]) for c in cases):
-            raise TypeError("cases must be (reference, t_end, objective) triples with a "
-                            "callable objective")
+    engine, named = _engine(engine, workers, scheduler)
+    cases = _cases(cases, reference, t_end, objective)
     cost = Cost(factory, plist, cases, Ts, sensors)
     probe = factory(np.array([0.5 * (lo + hi) for lo, hi in bnds]), plist[0])
     if not (is_compiled(probe) or callable(getattr(probe, "step", None))):
@@ -563,13 +589,8 @@ def tune(factory, bounds, objective=None, *, presets=("consistent",), seed: int 
                    f"{pm_min:g} deg): x is the one that misses it least; {message}")
     best = factory(np.asarray(r.x), plist[0])
     la = checks[0].check(best) if checks else None
-    settings = dict(bounds=[[float(lo), float(hi)] for lo, hi in bnds], maxiter=maxiter,
-                    popsize=popsize, presets=pnames,
-                    cases=[dict(reference=dict(name=c[0].name, **c[0].settings), t_end=c[1],
-                                objective=_describe(c[2]))
-                           for c in cases],
-                    margins=bool(linear), gm_min_db=gm_min_db, pm_min=pm_min,
-                    y0=[float(v) for v in np.atleast_1d(y0)], Ts=Ts, tol=tol)
+    settings = _settings(bnds, maxiter, popsize, pnames, cases, linear, gm_min_db, pm_min, y0, Ts,
+                         tol)
     return TuneResult(x=np.asarray(r.x, dtype=float), cost=float(r.fun), controller=best,
                       evaluations=count["evaluations"], simulations=count["simulations"],
                       rejected=count["rejected"], wall_s=wall, nit=int(r.nit), seed=seed,
