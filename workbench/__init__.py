@@ -7,7 +7,7 @@ from ._startup import guard as _guard_command_start
 
 _guard_command_start()                  # Ctrl-C while the `workbench` command starts
 
-__version__ = "0.1.0"
+from ._version import __version__  # noqa: E402
 
 from ._numba_cache import configure as _configure_numba_cache  # noqa: E402
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from .._checks import show
 from .._io import atomic_write_bytes, atomic_write_text
+from .._version import __version__
 from .outputs import UNITS, metric_columns
 
 __all__ = ["EnsembleResult", "Collector", "build_frame", "to_xarray", "save", "load",
@@ -128,7 +129,6 @@ class Collector:
 def build_frame(spec, coll: Collector):
     """The tidy frame of the collected results of `spec`."""
     import pandas as pd
-    from .. import __version__
     n = spec.n_runs
     if not coll.done.all():
         raise RuntimeError(f"{int((~coll.done).sum())} of {n} runs have no result")

@@ -37,7 +37,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from .._checks import number, show
 from ..controllers.base import MEAS_NAMES, MEAS_UNITS, N_MEAS, check_compiled, is_compiled
 from ..model.valve import U_CENTRE

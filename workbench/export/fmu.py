@@ -44,7 +44,7 @@ import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from .. import __version__
+from .._version import __version__
 from .._checks import integer, number, show
 from ..options import ModelOptions
 from ..params import ServoParams

@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from .._checks import integer, is_number, number, show
 from ..controllers.base import (N_MEAS, call_reset, check_compiled, is_compiled,
                                 kernel_index_error)
