@@ -24,7 +24,7 @@ import numpy as np
 from ..params import ServoParams
 from .valve import U_CENTRE
 
-__all__ = ["centre_pressure", "centre_operating_point"]
+__all__ = ["centre_pressure", "centre_rest_state"]
 
 
 def centre_pressure(params: ServoParams | None = None) -> float:
@@ -40,14 +40,11 @@ def centre_pressure(params: ServoParams | None = None) -> float:
     return 0.5 * (d + math.sqrt(d * d + 4.0 * p.Pe * p.Pe))
 
 
-def centre_operating_point(params: ServoParams, y0: float, side: str, options):
+def centre_rest_state(params: ServoParams, y0: float, options) -> np.ndarray:
     """The rest state at `y0` [m] of a model with the continuous centre: u = 5 V, both
-    chambers at :func:`centre_pressure`, the added states at rest; on either `side` (the
-    same state: the flows are continuous at 5 V). Inputs as checked by
-    :func:`workbench.operating_point`, which calls this."""
-    from .operating import OperatingPoint
+    chambers at :func:`centre_pressure`, the added states at rest; the same on either side
+    (the flows are continuous at 5 V). Inputs as checked by :func:`workbench.operating_point`,
+    which calls this and makes the state its operating point."""
     from .variants import module
     P0 = centre_pressure(params)
-    x = np.array(module(options).rest_state(y0, P0, U_CENTRE, params.vector()), dtype=float)
-    return OperatingPoint(x=x, u=U_CENTRE, side=side, params=params, opening=0.0,
-                          options=options)
+    return np.array(module(options).rest_state(y0, P0, U_CENTRE, params.vector()), dtype=float)

@@ -56,6 +56,7 @@ from .._checks import choice, number
 from ..errors import OperatingPointError
 from ..options import ModelOptions
 from ..params import ServoParams
+from .centre import centre_rest_state
 from .valve import U_CENTRE
 
 __all__ = ["OperatingPoint", "operating_point", "OperatingPointError", "A_MAX", "A_POLISH"]
@@ -269,9 +270,10 @@ def operating_point(params: ServoParams | None = None, y0: float = 0.0,
         raise ValueError(f"y0 must be inside the stroke (-{params.y_max:g}, {params.y_max:g}) m, "
                          f"got {y0}")
     side = choice("side", side, ("forward", "reverse"))
-    if ModelOptions.coerce(model).centre == "continuous":     # the rest state is the centre
-        from .centre import centre_operating_point
-        return centre_operating_point(params, y0, side, ModelOptions.coerce(model))
+    options = ModelOptions.coerce(model)
+    if options.centre == "continuous":     # the rest state is the centre, on either side
+        return OperatingPoint(x=centre_rest_state(params, y0, options), u=U_CENTRE, side=side,
+                              params=params, opening=0.0, options=options)
     a, P, _ = _reduced(params, side)
     if a > A_POLISH:
         try:
