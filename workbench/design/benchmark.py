@@ -42,6 +42,7 @@ import numpy as np
 from .. import metrics
 from .._checks import choice, integer, number
 from ..params import ServoParams
+from .targets import RELATIVE_TARGETS, SINE_WINDOW, edge_targets
 
 __all__ = ["Benchmark", "benchmark", "targets", "relative_targets_rows", "BANDS", "SINE_WINDOW",
            "TARGETS", "NOISY_BAND"]
@@ -50,8 +51,6 @@ __all__ = ["Benchmark", "benchmark", "targets", "relative_targets_rows", "BANDS"
 BANDS = (1e-3, 1e-4, 5e-5)
 #: The noisy sensor's band [m].
 NOISY_BAND = 1e-4
-#: The sine's second period [s] (omega = 0.5 rad/s).
-SINE_WINDOW = (4.0 * math.pi, 8.0 * math.pi)
 #: The issue's targets: fine band ideal [m], noisy [m], within [s], rise [s], overshoot [m],
 #: sine max error [m], IAE ratio of the tuned PID to Table 4 [-].
 TARGETS = dict(fine_ideal=5e-5, fine_noisy=1e-4, within=1.0, rise=0.4, overshoot=1e-3,
@@ -276,9 +275,7 @@ def relative_targets_rows(bench: Benchmark, preset: str = "consistent") -> list:
     list of dict
         ``key``, ``target`` and per controller ``(value, met)``.
     """
-    from .targets import RELATIVE_TARGETS as R
-    from .targets import edge_targets
-
+    R = RELATIVE_TARGETS
     names = list(dict.fromkeys(r["controller"] for r in bench.select(preset=preset)))
     if not bench.runs:
         raise ValueError("relative_targets_rows needs the runs: call benchmark(..., "

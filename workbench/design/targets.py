@@ -97,13 +97,15 @@ from ..params import ServoParams
 
 __all__ = ["ValveLimit", "valve_limit", "admissible_floor", "static_level", "rest_state",
            "travel", "RELATIVE_TARGETS", "edge_targets", "relative_targets", "sine_target",
-           "ensemble_columns", "ENSEMBLE_COLUMNS", "sine_columns"]
+           "ensemble_columns", "ENSEMBLE_COLUMNS", "sine_columns", "SINE_WINDOW"]
 
 #: The relative design targets: rise <= rise_factor x the valve limit's rise; within `band`
 #: [m] and staying from max(within [s], the limit's arrival + after_arrival [s]) after each
 #: edge; overshoot [m]; sine max |e| over the second period [m].
 RELATIVE_TARGETS = dict(rise_factor=1.1, band=5e-5, within=1.0, after_arrival=0.5,
                         overshoot=1e-3, sine=1e-3)
+#: The sine's second period [s] (omega = 0.5 rad/s), the window of the sine target.
+SINE_WINDOW = (4.0 * math.pi, 8.0 * math.pi)
 
 #: Commands at which the valve's total flow is checked [V]: the ends, a grid, and the centre
 #: region finely (where only the gap leaks flow, and the paper's model swaps them at 5 V).
@@ -535,8 +537,6 @@ def edge_targets(res, params=None, model=None, *, targets=None) -> list:
 def sine_target(res, *, targets=None, window=None) -> dict:
     """The sine target of a Table 6 sine run: ``max_abs_error_p2`` [m] over the second period
     (default window ``[4 pi, 8 pi]`` s) and ``sine_ok`` (<= 1 mm)."""
-    from .benchmark import SINE_WINDOW
-
     T = _targets(targets)
     w = SINE_WINDOW if window is None else window
     sel = (res.t >= w[0]) & (res.t <= w[1])
