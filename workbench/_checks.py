@@ -32,7 +32,7 @@ import numbers
 import numpy as np
 
 __all__ = ["is_number", "number", "integer", "fraction", "choice", "flag", "series", "show",
-           "in_range", "unit_label", "unit_after", "keywords_of"]
+           "in_range", "unit_label", "unit_after", "keywords_of", "callable_name"]
 
 #: Longest repr of a value quoted in an error message [characters].
 MAX_SHOW = 60
@@ -314,3 +314,17 @@ def keywords_of(fn, kw: dict, where: str) -> dict:
         if name not in ok:
             raise TypeError(f"{where} got an unexpected keyword argument {name!r}")
     return kw
+
+
+def callable_name(fn) -> str:
+    """``module:qualname`` of a factory (``<lambda>`` and ``<locals>`` included), for the
+    specification's record; ``functools.partial`` shows its function."""
+    import functools
+    import inspect
+    if isinstance(fn, functools.partial):
+        return callable_name(fn.func)
+    if inspect.ismethod(fn):
+        return f"{callable_name(fn.__self__)}.{fn.__func__.__name__}"
+    mod = getattr(fn, "__module__", None) or type(fn).__module__
+    qual = getattr(fn, "__qualname__", None) or type(fn).__qualname__
+    return f"{mod}:{qual}"

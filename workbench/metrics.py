@@ -73,7 +73,7 @@ __all__ = ["METRIC_UNITS", "EDGE_UNITS", "TrackingMetrics", "find_edges", "is_pi
            "iae", "itae", "rms_error", "max_abs_error", "rise_time", "time_to_band",
            "settling_time", "overshoot", "steady_state_error", "tracking_metrics", "endstop_time",
            "total_variation", "band_label", "edge_metrics", "BAND", "segment_arrays",
-           "segment_dict"]
+           "segment_dict", "segment_bounds"]
 
 #: Units of every metric in :class:`TrackingMetrics` (``overall`` and ``segments``).
 METRIC_UNITS = dict(t_start="s", t_end="s", r="m", y_start="m", step="m", iae="m s",
@@ -175,6 +175,14 @@ def is_piecewise_constant(r, tol: float = 1e-9, min_samples: int = 5) -> bool:
     bounds = np.concatenate([[0], find_edges(r, tol), [r.size]])
     lengths = np.diff(bounds)[:-1]
     return bool(np.all(lengths >= min_samples))
+
+
+def segment_bounds(r) -> np.ndarray:
+    """The segment bounds of a run's reference r [m] (samples): 0, the edges of a
+    piecewise-constant reference (:func:`find_edges`; none for a sine), n (what
+    :func:`tracking_metrics` splits the run at)."""
+    idx = find_edges(r) if is_piecewise_constant(r) else np.zeros(0, int)
+    return np.concatenate([[0], idx, [r.size]]).astype(np.int64)
 
 
 # ------------------------------------------------------------------------------ integrals

@@ -32,7 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import flag, integer, number, show
+from .._checks import callable_name, flag, integer, number, show
+from ..metrics import segment_bounds
 
 __all__ = ["Outputs", "band_label", "metric_columns", "UNITS", "run_one", "run_chunk", "STATUSES",
            "segment_bounds", "reduce_arrays", "row_from", "add_extra", "reduce", "batchable"]
@@ -155,7 +156,6 @@ class Outputs:
         return list(metric_columns(self))
 
     def as_dict(self) -> dict:
-        from .spec import callable_name
         return dict(bands=list(self.bands), ss_fraction=self.ss_fraction,
                     per_edge=self.per_edge, trace_every=self.trace_every,
                     trace_window=None if self.trace_window is None else list(self.trace_window),
@@ -207,15 +207,6 @@ def _agg(vals, how):
         ok = vals[~np.isnan(vals)]
         return float(ok.mean()) if ok.size else math.nan
     return float(np.max(vals)) if not np.any(np.isnan(vals)) else math.nan
-
-
-def segment_bounds(r) -> np.ndarray:
-    """The segment bounds of a run's reference r [m] (samples): 0, the edges of a
-    piecewise-constant reference (:func:`workbench.metrics.find_edges`; none for a sine), n
-    (what :func:`workbench.metrics.tracking_metrics` splits the run at)."""
-    from .. import metrics
-    idx = metrics.find_edges(r) if metrics.is_piecewise_constant(r) else np.zeros(0, int)
-    return np.concatenate([[0], idx, [r.size]]).astype(np.int64)
 
 
 def reduce_arrays(t, r, y, u, mode, endstop: int, outputs: Outputs, bounds=None):

@@ -61,7 +61,8 @@ import math
 
 import numpy as np
 
-from .._checks import integer, is_number, number, show, unit_after, unit_label
+from .._checks import (callable_name, integer, is_number, number, show, unit_after,
+                       unit_label)
 from ..options import ModelOptions
 from ..model.accuracy import DEFAULT_ACCURACY
 from ..params import ServoParams
@@ -159,19 +160,6 @@ def _values(entry: str, name, values, *, numeric=True) -> tuple:
             raise ValueError(f"{entry}[{name!r}]: {show(v)} is repeated (each value once)")
         seen.add(v)
     return tuple(out)
-
-
-def callable_name(fn) -> str:
-    """``module:qualname`` of a factory (``<lambda>`` and ``<locals>`` included), for the
-    specification's record; ``functools.partial`` shows its function."""
-    import functools
-    if isinstance(fn, functools.partial):
-        return callable_name(fn.func)
-    if inspect.ismethod(fn):
-        return f"{callable_name(fn.__self__)}.{fn.__func__.__name__}"
-    mod = getattr(fn, "__module__", None) or type(fn).__module__
-    qual = getattr(fn, "__qualname__", None) or type(fn).__qualname__
-    return f"{mod}:{qual}"
 
 
 def _parameters(fn, what: str):

@@ -32,6 +32,7 @@ import numpy as np
 
 from .._metrics_compiled import N_OVERALL, N_SEG
 from ..controllers.base import N_MEAS, kernel_index_error
+from ..metrics import segment_bounds
 from ..model.plant import X_PA, X_PB
 from .loop import OK, compiled_batch
 from .run import Job, check_after_run, failure_text, prepare
@@ -74,7 +75,6 @@ def run_jobs(jobs, outputs, bounds=None) -> list:
     bounds : dict, optional
         ``id(r) -> segment bounds`` of the references, when known.
     """
-    from ..ensemble.outputs import segment_bounds
     groups: dict = {}
     refs: dict = {}
     for i, job in enumerate(jobs):
