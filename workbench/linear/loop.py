@@ -51,7 +51,7 @@ import numpy as np
 from .._checks import number
 from ..params import ServoParams
 from ._common import _check_Ts, _gains
-from .frozen import _omega_grid, margins_from_response
+from .response import _omega_grid, margins_from_response
 
 __all__ = ["pid_tf", "discretize", "PID_STATE_NAMES", "pid_ss", "loop_transfer", "loop_frd",
            "closed_loop", "closed_loop_poles", "max_pole_magnitude", "gm_cell", "gm_phrase",
