@@ -41,8 +41,7 @@ ALLOWED_LAZY = {
         "derive_centre(), the continuous centre's checks on the whole derivation "
         "(workbench.symbolic.derive), kept beside the leak law that symbolic.model uses",
     ("workbench.symbolic.centre", "workbench.symbolic.model"):
-        "the same derive_centre() (the valve sides) and the directed gap flow of the leak law "
-        "(symbolic.model.gap_directed)",
+        "the same derive_centre() (the valve sides, symbolic.model.SIDES)",
     ("workbench.export._cli", "workbench.cli"):
         "the export subcommands use the CLI's private helpers (its errors, controller and "
         "parameter loading); moving those into a module of their own edits cli.py, which "

@@ -48,6 +48,7 @@ from types import SimpleNamespace
 
 import sympy as sp
 
+from .gap import gap_directed
 from .symbols import P, Pa, Pb, u
 
 __all__ = ["opening_leaks", "PATH_KINDS_CONTINUOUS", "derive_centre", "rest_pressure"]
@@ -62,7 +63,6 @@ def opening_leaks(side, paths, a, gp, ports=None):
     ``L0 - x_max a / 5`` added beside each orifice (`a` the opening [V], `gp` the gap law).
     `ports`: the pressures at the valve's ports A and B [Pa] (the chambers' Pa, Pb; with
     connecting lines the lines' Pla, Plb)."""
-    from .model import gap_directed
     Ps, Pe, R, T = P["Ps"], P["Pe"], P["R"], P["T"]
     Qa, Qb = (Pa, Pb) if ports is None else ports
     L_open = P["L0"] - P["x_max"] * a / 5
@@ -89,7 +89,6 @@ def _at(expr, subs):
 def _abstract_flows(side, a, S, Phi, gp):
     """(dMa, dMb) [kg/s] of the continuous centre on `side` with the orifice law abstract:
     ``S(a) Phi(Pu, Pd)``, the mass flow of the area S(a) from Pu to Pd (Eqs. 5-6 give Phi)."""
-    from .model import gap_directed
     Ps, Pe, R, T = P["Ps"], P["Pe"], P["R"], P["T"]
     Lo, Lc = P["L0"] - P["x_max"] * a / 5, P["L0"] + P["x_max"] * a / 5
 

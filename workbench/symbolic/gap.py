@@ -18,7 +18,9 @@ from types import SimpleNamespace
 
 import sympy as sp
 
-__all__ = ["derive_gap", "printed_eq14", "printed_eq15"]
+from .symbols import P
+
+__all__ = ["derive_gap", "printed_eq14", "printed_eq15", "gap_directed"]
 
 x, z = sp.symbols("x z", real=True)
 mu, h0, L, d_s, d_h = sp.symbols("mu h_0 L d_s d_h", positive=True)
@@ -68,3 +70,11 @@ def derive_gap():
         symbols=SimpleNamespace(x=x, z=z, mu=mu, h0=h0, L=L, d_s=d_s, d_h=d_h, P_hi=P_hi,
                                 P_lo=P_lo, rho=rho, R=R, T=T),
     )
+
+
+def gap_directed(P_hi, P_lo, rho, L, gp):
+    """Gap flow [kg/s] from P_hi to P_lo (signed by the difference), density rho, of the
+    derived law `gp` (:func:`derive_gap`) with the servo's parameters (``symbols.P``)."""
+    s = gp.symbols
+    return gp.flow.subs({s.P_hi: P_hi, s.P_lo: P_lo, s.rho: rho, s.L: L, s.mu: P["mu"],
+                         s.d_s: P["d_s"], s.d_h: P["d_s"] + P["gap"]})

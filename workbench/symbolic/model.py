@@ -23,7 +23,8 @@ from types import SimpleNamespace
 import sympy as sp
 
 from .chamber import derive_chamber, volumes
-from .gap import derive_gap
+from .centre import PATH_KINDS_CONTINUOUS, opening_leaks
+from .gap import derive_gap, gap_directed
 from .heat import HEAT_STATES, wall_rates
 from .lines import LINE_STATES, line_rates
 from .motion import derive_motion
@@ -52,13 +53,6 @@ def orifice_directed(P1, P2, S, orf, T1=None, T2=None):
     return sp.Piecewise((one_way(P1, P2, T1), P1 >= P2), (-one_way(P2, P1, T2), True))
 
 
-def gap_directed(P_hi, P_lo, rho, L, gp):
-    """Gap flow [kg/s] from P_hi to P_lo (signed by the difference), density rho."""
-    s = gp.symbols
-    return gp.flow.subs({s.P_hi: P_hi, s.P_lo: P_lo, s.rho: rho, s.L: L, s.mu: P["mu"],
-                         s.d_s: P["d_s"], s.d_h: P["d_s"] + P["gap"]})
-
-
 def _valve_paths(side, u_valve, clamp, ports, T_ports, centre, orf, gp, va, a_sym):
     """The valve's opening a [V] on `side` and its four path flows (supply->A, A->exhaust,
     supply->B, B->exhaust [kg/s]) to the port pressures `ports` (the chambers', or with
@@ -84,7 +78,6 @@ def _valve_paths(side, u_valve, clamp, ports, T_ports, centre, orf, gp, va, a_sy
                   orifice_directed(Qa, Pe, S, orf, T1=Ta_))
         sb, be = orifice_directed(Ps, Qb, S, orf, T2=Tb_), gap_directed(Qb, Pe, rho_e, L, gp)
     if centre == "continuous":     # the opening land leaks beside its orifice
-        from .centre import opening_leaks
         sa, ae, sb, be = opening_leaks(side, (sa, ae, sb, be), a, gp, ports=ports)
     return a, (sa, ae, sb, be)
 
@@ -224,5 +217,4 @@ def assemble(options=None):
 
 
 def _continuous_kinds():
-    from .centre import PATH_KINDS_CONTINUOUS
     return PATH_KINDS_CONTINUOUS
