@@ -82,6 +82,14 @@ def _valve_paths(side, u_valve, clamp, ports, T_ports, centre, orf, gp, va, a_sy
     return a, (sa, ae, sb, be)
 
 
+def _append_states(states, names, units, added) -> None:
+    """Append the (symbol, name, unit) triples `added` to the state vector's three lists."""
+    for sym, name, unit in added:
+        states.append(sym)
+        names.append(name)
+        units.append(unit)
+
+
 def assemble(options=None):
     """Assemble f for each valve side and friction mode, for the base model or a combination
     of model options (:class:`workbench.ModelOptions`).
@@ -123,10 +131,7 @@ def assemble(options=None):
         from .spool import SPOOL_STATES, derive_spool
         sp_ = derive_spool()
         side_state = len(states)
-        for sym, name, unit in SPOOL_STATES:
-            states.append(sym)
-            names.append(name)
-            units.append(unit)
+        _append_states(states, names, units, SPOOL_STATES)
         extra_rates += list(sp_.rates)
         rest += [lambda u_r, P_r: u_r, lambda u_r, P_r: sp.Integer(0)]
         u_valve = sp_.symbols.uv
@@ -135,20 +140,14 @@ def assemble(options=None):
     T_ports = (None, None)              # upstream temperature at the ports (None: T)
     T_ch = None                         # the chamber temperatures (states), with "wall"
     if options.heat == "wall":
-        for sym, name, unit in HEAT_STATES:
-            states.append(sym)
-            names.append(name)
-            units.append(unit)
+        _append_states(states, names, units, HEAT_STATES)
         rest += [lambda u_r, P_r: P["T"]] * 2
         T_ch = T_ports = (HEAT_STATES[0][0], HEAT_STATES[1][0])
     # connecting lines (workbench.symbolic.lines): the valve sees the lines' pressures, the
     # chambers the lines' flows; the lines' gas is at T
     ports = (Pa, Pb)
     if options.lines:
-        for sym, name, unit in LINE_STATES:
-            states.append(sym)
-            names.append(name)
-            units.append(unit)
+        _append_states(states, names, units, LINE_STATES)
         rest += [lambda u_r, P_r: P_r] * 2 + [lambda u_r, P_r: sp.Integer(0)] * 2
         ports, T_ports = (LINE_STATES[0][0], LINE_STATES[1][0]), (None, None)
         line_flows = (LINE_STATES[2][0], LINE_STATES[3][0])
@@ -158,10 +157,7 @@ def assemble(options=None):
     law.modes = options.law.modes
     modes, mode_rates = law.accels, law.rates
     friction_state = len(states) if law.states else None
-    for sym, name, unit in law.states:
-        states.append(sym)
-        names.append(name)
-        units.append(unit)
+    _append_states(states, names, units, law.states)
     rest += list(law.rest)
     R, T, kap, A = P["R"], P["T"], P["kappa"], P["A"]
     Va, Vb = volumes(y, A, P["Va0"], P["Vb0"], P["stroke"] / 2)
