@@ -23,7 +23,8 @@ from types import SimpleNamespace
 import sympy as sp
 
 from .chamber import derive_chamber, volumes
-from .gap import derive_gap
+from .centre import PATH_KINDS_CONTINUOUS, opening_leaks
+from .gap import derive_gap, gap_directed
 from .heat import HEAT_STATES, wall_rates
 from .lines import LINE_STATES, line_rates
 from .motion import derive_motion
@@ -52,11 +53,41 @@ def orifice_directed(P1, P2, S, orf, T1=None, T2=None):
     return sp.Piecewise((one_way(P1, P2, T1), P1 >= P2), (-one_way(P2, P1, T2), True))
 
 
-def gap_directed(P_hi, P_lo, rho, L, gp):
-    """Gap flow [kg/s] from P_hi to P_lo (signed by the difference), density rho."""
-    s = gp.symbols
-    return gp.flow.subs({s.P_hi: P_hi, s.P_lo: P_lo, s.rho: rho, s.L: L, s.mu: P["mu"],
-                         s.d_s: P["d_s"], s.d_h: P["d_s"] + P["gap"]})
+def _valve_paths(side, u_valve, clamp, ports, T_ports, centre, orf, gp, va, a_sym):
+    """The valve's opening a [V] on `side` and its four path flows (supply->A, A->exhaust,
+    supply->B, B->exhaust [kg/s]) to the port pressures `ports` (the chambers', or with
+    lines the lines'), each an orifice or a gap leak by side (:data:`PATH_KINDS`); with
+    the ``"continuous"`` centre the opening land leaks beside its orifice.
+
+    `u_valve` sets the opening (the command, or the spool's state, clamped to 5 V when
+    `clamp`); `T_ports` the upstream temperatures at the ports (None: T)."""
+    Ps, Pe, R, T = P["Ps"], P["Pe"], P["R"], P["T"]
+    a = (u_valve - 5) if side == "forward" else (5 - u_valve)
+    if clamp:                         # a state may overshoot the command range: clamp
+        a = sp.Min(a, 5)
+    L = P["L0"] + P["x_max"] * a / 5
+    S = va.area_si.subs(a_sym, a)
+    rho_e = Pe / (R * T)
+    (Qa, Qb), (Ta_, Tb_) = ports, T_ports
+    if side == "forward":
+        sa, ae = orifice_directed(Ps, Qa, S, orf, T2=Ta_), gap_directed(Qa, Pe, rho_e, L, gp)
+        sb, be = (gap_directed(Ps, Qb, Qb / (R * T), L, gp),
+                  orifice_directed(Qb, Pe, S, orf, T1=Tb_))
+    else:
+        sa, ae = (gap_directed(Ps, Qa, Qa / (R * T), L, gp),
+                  orifice_directed(Qa, Pe, S, orf, T1=Ta_))
+        sb, be = orifice_directed(Ps, Qb, S, orf, T2=Tb_), gap_directed(Qb, Pe, rho_e, L, gp)
+    if centre == "continuous":     # the opening land leaks beside its orifice
+        sa, ae, sb, be = opening_leaks(side, (sa, ae, sb, be), a, gp, ports=ports)
+    return a, (sa, ae, sb, be)
+
+
+def _append_states(states, names, units, added) -> None:
+    """Append the (symbol, name, unit) triples `added` to the state vector's three lists."""
+    for sym, name, unit in added:
+        states.append(sym)
+        names.append(name)
+        units.append(unit)
 
 
 def assemble(options=None):
@@ -100,10 +131,7 @@ def assemble(options=None):
         from .spool import SPOOL_STATES, derive_spool
         sp_ = derive_spool()
         side_state = len(states)
-        for sym, name, unit in SPOOL_STATES:
-            states.append(sym)
-            names.append(name)
-            units.append(unit)
+        _append_states(states, names, units, SPOOL_STATES)
         extra_rates += list(sp_.rates)
         rest += [lambda u_r, P_r: u_r, lambda u_r, P_r: sp.Integer(0)]
         u_valve = sp_.symbols.uv
@@ -112,20 +140,14 @@ def assemble(options=None):
     T_ports = (None, None)              # upstream temperature at the ports (None: T)
     T_ch = None                         # the chamber temperatures (states), with "wall"
     if options.heat == "wall":
-        for sym, name, unit in HEAT_STATES:
-            states.append(sym)
-            names.append(name)
-            units.append(unit)
+        _append_states(states, names, units, HEAT_STATES)
         rest += [lambda u_r, P_r: P["T"]] * 2
         T_ch = T_ports = (HEAT_STATES[0][0], HEAT_STATES[1][0])
     # connecting lines (workbench.symbolic.lines): the valve sees the lines' pressures, the
     # chambers the lines' flows; the lines' gas is at T
     ports = (Pa, Pb)
     if options.lines:
-        for sym, name, unit in LINE_STATES:
-            states.append(sym)
-            names.append(name)
-            units.append(unit)
+        _append_states(states, names, units, LINE_STATES)
         rest += [lambda u_r, P_r: P_r] * 2 + [lambda u_r, P_r: sp.Integer(0)] * 2
         ports, T_ports = (LINE_STATES[0][0], LINE_STATES[1][0]), (None, None)
         line_flows = (LINE_STATES[2][0], LINE_STATES[3][0])
@@ -135,34 +157,15 @@ def assemble(options=None):
     law.modes = options.law.modes
     modes, mode_rates = law.accels, law.rates
     friction_state = len(states) if law.states else None
-    for sym, name, unit in law.states:
-        states.append(sym)
-        names.append(name)
-        units.append(unit)
+    _append_states(states, names, units, law.states)
     rest += list(law.rest)
-    Ps, Pe, R, T, kap, A = P["Ps"], P["Pe"], P["R"], P["T"], P["kappa"], P["A"]
+    R, T, kap, A = P["R"], P["T"], P["kappa"], P["A"]
     Va, Vb = volumes(y, A, P["Va0"], P["Vb0"], P["stroke"] / 2)
     s = mo.s
     f, flows, paths, opening, Ajac, Bjac = {}, {}, {}, {}, {}, {}
     for side in SIDES:
-        a = (u_valve - 5) if side == "forward" else (5 - u_valve)
-        if u_valve is not u:              # a state may overshoot the command range: clamp
-            a = sp.Min(a, 5)
-        L = P["L0"] + P["x_max"] * a / 5
-        S = va.area_si.subs(a_sym, a)
-        rho_e = Pe / (R * T)
-        (Qa, Qb), (Ta_, Tb_) = ports, T_ports
-        if side == "forward":
-            sa, ae = orifice_directed(Ps, Qa, S, orf, T2=Ta_), gap_directed(Qa, Pe, rho_e, L, gp)
-            sb, be = (gap_directed(Ps, Qb, Qb / (R * T), L, gp),
-                      orifice_directed(Qb, Pe, S, orf, T1=Tb_))
-        else:
-            sa, ae = (gap_directed(Ps, Qa, Qa / (R * T), L, gp),
-                      orifice_directed(Qa, Pe, S, orf, T1=Ta_))
-            sb, be = orifice_directed(Ps, Qb, S, orf, T2=Tb_), gap_directed(Qb, Pe, rho_e, L, gp)
-        if options.centre == "continuous":     # the opening land leaks beside its orifice
-            from .centre import opening_leaks
-            sa, ae, sb, be = opening_leaks(side, (sa, ae, sb, be), a, gp, ports=ports)
+        a, (sa, ae, sb, be) = _valve_paths(side, u_valve, u_valve is not u, ports, T_ports,
+                                           options.centre, orf, gp, va, a_sym)
         dMa, dMb = sa - ae, sb - be
         paths[side] = (sa, ae, sb, be)
         flows[side] = (dMa, dMb)
@@ -210,5 +213,4 @@ def assemble(options=None):
 
 
 def _continuous_kinds():
-    from .centre import PATH_KINDS_CONTINUOUS
     return PATH_KINDS_CONTINUOUS
