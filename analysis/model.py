@@ -30,6 +30,7 @@ import numpy as np
 import workbench as wb
 from workbench import linear, metrics
 import workbench.identification as ident
+from workbench.model import LAW_V_MAX, law_substeps, static_friction
 from workbench.options import ModelOptions
 from workbench.plotting import PALETTE
 
@@ -90,7 +91,7 @@ EXTENSIONS = tuple(k for k in VARIANTS if k != "base")
 BASE = STYLES["base"][0]
 #: Speed up to which the LuGre bristles must stay stable in the cascade's runs [m/s] (its
 #: full-valve edges reach about 0.5 m/s, beyond the 0.48 m/s of 3 substeps).
-LUGRE_V_MAX = 0.65
+LUGRE_V_MAX = LAW_V_MAX
 
 
 def _pct(v, base):
@@ -98,61 +99,6 @@ def _pct(v, base):
 
 
 # ----------------------------------------------------------------------------- helpers
-def nsub_for(params, options: ModelOptions, v_max: float = LUGRE_V_MAX) -> int:
-    """RK4 substeps of a run of model `options`: the default, or as many as its friction law
-    needs up to `v_max` [m/s] if more (the law's ``stable_substeps``; for LuGre's bristles
-    :func:`workbench.model.friction.lugre.lugre_nsub`).
-
-    Examples
-    --------
-    >>> import workbench as wb
-    >>> p = wb.ServoParams.consistent()
-    >>> nsub_for(p, VARIANTS["base"]), nsub_for(p, VARIANTS["lugre"])
-    (3, 5)
-    """
-    from workbench.model.plant import DEFAULT_NSUB
-    return max(DEFAULT_NSUB, options.law.stable_substeps(params, v_max))
-
-
-def static_friction(params, options, speeds, pressure: float | None = None) -> np.ndarray:
-    """The friction force [N] of model `options` sliding steadily at each of `speeds` [m/s],
-    read from the generated model's right-hand side: with a pressure force ``Fp`` pushing
-    the slider along (twice the larger static level, so that no law holds it),
-    ``Ff = Fp - m dv/dt``. The friction law's own states are taken at their steady state
-    (its ``settle``: LuGre's bristles at ``dzb/dt = 0``, by bisection on the model's own
-    rate). A speed inside Eq. 22's zero band is taken in the band mode (the slider moving,
-    ``0 < |v| <= Dv``).
-
-    Examples
-    --------
-    >>> import workbench as wb
-    >>> p = wb.ServoParams.consistent()
-    >>> f = static_friction(p, VARIANTS["base"], [0.05, 0.2])
-    >>> [round(float(x), 3) for x in f]                       # Fsfmax in the band; Eq. 22
-    [31.891, 35.278]
-    >>> g = static_friction(p, VARIANTS["lugre"], [0.2])
-    >>> s = static_friction(p, VARIANTS["stribeck"], [0.2])
-    >>> bool(abs(g[0] - s[0]) < 1e-6)                         # LuGre's steady state = Stribeck
-    True
-    """
-    plant = wb.Plant(params, model=options)
-    op = plant.operating_point(0.0)
-    P = op.pressure if pressure is None else float(pressure)
-    fp = 2.0 * max(params.Fs, params.Fsfmax)
-    dp = fp / params.A
-    names = plant.state_names
-    out = []
-    for v in np.asarray(speeds, dtype=float):
-        x = np.array(op.x, dtype=float)
-        x[1], x[2], x[3] = v, P + dp / 2, P - dp / 2
-        for name, value in (("Pla", x[2]), ("Plb", x[3])):
-            if name in names:
-                x[names.index(name)] = value
-        x = plant.law.settle(plant, x, op.u)      # the law's own states (LuGre's zb)
-        out.append(fp - params.mass * plant.rhs(x, op.u)[1])
-    return np.array(out)
-
-
 def _modes_json(modes) -> list:
     """The modes of one model as written: poles and natural frequencies to 1e-9 of the
     model's largest pole magnitude (the poles kind of analysis._common), zeta from those."""
@@ -168,11 +114,9 @@ def _modes_json(modes) -> list:
 
 
 def bode(lin, omega) -> tuple:
-    """Magnitude [m/V] and phase [deg] of the linear plant u -> y at `omega` [rad/s],
-    solved from the state space (``C (j w I - A)^-1 B``); the phase unwrapped."""
-    A, B, C = (np.asarray(m, dtype=float) for m in (lin.A, lin.B, lin.C))
-    n = A.shape[0]
-    H = np.array([(C @ np.linalg.solve(1j * w * np.eye(n) - A, B))[0, 0] for w in omega])
+    """Magnitude [m/V] and phase [deg] of the linear plant u -> y at `omega` [rad/s]
+    (:func:`workbench.linear.frequency_response`); the phase unwrapped."""
+    H = linear.frequency_response(lin, omega)
     return np.abs(H), np.degrees(np.unwrap(np.angle(H)))
 
 
@@ -184,7 +128,7 @@ def _runs(p):
         plant = wb.Plant(p, model=opt)
         pid = wb.simulate(plant, wb.IncrementalPID.table4(), wb.reference.pulse(), T_END)
         cas = wb.simulate(plant, cascade, wb.reference.pulse(), T_END,
-                          nsub=nsub_for(p, opt))
+                          nsub=law_substeps(p, opt, LUGRE_V_MAX))
         out[key] = dict(pid=pid, cascade=cas)
     return out
 
@@ -416,7 +360,7 @@ FRICTION_STYLES = {
 
 def _fig_friction(fs, p):
     v = np.concatenate([np.linspace(1e-4, 0.2, 400), np.linspace(0.2, 0.7, 101)[1:]])
-    curves = {k: static_friction(p, VARIANTS[k], v) for k in FRICTION_LAWS}
+    curves = {k: static_friction(v, p, VARIANTS[k]) for k in FRICTION_LAWS}
     fit = ident.table1_fit()
     f1 = ident.TABLE1_AREA * ident.TABLE1_PRESSURE
     fig, axs = plt.subplots(1, 2, figsize=SIZES["wide"])
@@ -601,7 +545,7 @@ def build(fs) -> None:
     fs.sections.append("## The pulse runs (consistent preset, 40 s, Ts = 1 ms)\n\n"
                        "The Table 4 PID and the tuned force cascade (`ForceCascade.tuned`, "
                        "designed on the base model, run unchanged); e = r - y. The LuGre runs of "
-                       f"the cascade use {nsub_for(p, VARIANTS['lugre'])} substeps "
+                       f"the cascade use {law_substeps(p, VARIANTS['lugre'], LUGRE_V_MAX)} substeps "
                        f"(`lugre_nsub` up to {LUGRE_V_MAX:g} m/s), every other run the "
                        "default 3.\n\n" + _runs_table(rows))
     fs.sections.append("## Modes of the linear plant at mid-stroke\n\n"

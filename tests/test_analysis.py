@@ -212,27 +212,9 @@ def test_a_timed_build_changes_no_tracked_file(tmp_path):
 
 
 # ------------------------------------------------------------------ the model-options set
-def test_model_set_static_friction_is_read_from_each_model():
-    """analysis.model.static_friction: Eq. 22 slides at Fsfmax in the band and on its line
-    above; the F_stop variant at F_stop; LuGre's steady state is the Stribeck curve."""
-    import workbench as wb
-    from analysis.model import VARIANTS, static_friction
-    p = wb.ServoParams.consistent()
-    v = [0.05, 0.3]
-    base = static_friction(p, VARIANTS["base"], v)
-    assert base == pytest.approx([p.Fsfmax, p.Fdf + p.beta * 0.3], abs=1e-9)
-    stop = static_friction(p, VARIANTS["zeroband_stop"], v)
-    assert stop[0] == pytest.approx(p.F_stop, abs=1e-9)
-    g = p.Fc + (p.Fs - p.Fc) * math.exp(-(0.3 / p.vs) ** 2)
-    assert static_friction(p, VARIANTS["stribeck"], [0.3])[0] == pytest.approx(
-        g + p.sigma2 * 0.3, abs=1e-9)
-    assert static_friction(p, VARIANTS["lugre"], v) == pytest.approx(
-        static_friction(p, VARIANTS["stribeck"], v), abs=1e-6)
-
-
 def test_model_set_bode_and_end_errors():
-    """analysis.model.bode is the state space's response; end_errors reads the half-period
-    ends."""
+    """analysis.model.bode draws workbench.linear.frequency_response (tests/linear); end_errors
+    reads the half-period ends."""
     from types import SimpleNamespace
 
     import control as ct

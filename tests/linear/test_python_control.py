@@ -441,3 +441,36 @@ def test_step_info_with_a_horizon(lin_mid):
     # the slow overshoot of the integral action (notebook 5): +0.65 % at 95 s
     assert info["Overshoot"] == pytest.approx(0.65, abs=0.01)
     assert info["PeakTime"] == pytest.approx(95.0, abs=1.0)
+
+
+# ------------------------------------------------------------------ frequency_response
+@pytest.mark.parametrize("model", [None, {"spool": True}, {"friction": "lugre"}],
+                         ids=["base", "spool", "lugre"])
+def test_frequency_response_is_python_controls_evaluation(model):
+    """workbench.linear.frequency_response: the state space's own solve, continuous (the plant)
+    and discrete (the Table 4 loop); python-control without slycot evaluates the same formula
+    (tolerance 1e-9 relative: slycot's tb05ad, when installed, is ~4e-5 off on the loop)."""
+    import control as ct
+
+    from workbench import linear
+    lin = wb.linearize(wb.ServoParams.consistent(), 0.0, model=model)
+    w = np.array([1.0, 100.0, 1000.0])
+    H = linear.frequency_response(lin, w)
+    ref = ct.frequency_response(lin, w).complex.ravel()
+    np.testing.assert_allclose(H, ref, rtol=1e-9)
+    Lz = linear.loop_transfer(lin, wb.IncrementalPID.table4(), 1e-3)
+    np.testing.assert_allclose(linear.frequency_response(Lz, w),
+                               ct.frequency_response(Lz, w).complex.ravel(), rtol=1e-4)
+
+
+def test_frequency_response_rejects_mimo_and_bad_frequencies():
+    import control as ct
+
+    from workbench import linear
+    with pytest.raises(ValueError, match="one input and one output"):
+        linear.frequency_response(ct.ss(np.eye(2), np.eye(2), np.eye(2), 0), [1.0])
+    lin = wb.linearize(wb.ServoParams.consistent(), 0.0)
+    with pytest.raises(ValueError, match="omega"):
+        linear.frequency_response(lin, [[1.0, 2.0]])
+    with pytest.raises(ValueError, match="omega"):
+        linear.frequency_response(lin, [np.nan])

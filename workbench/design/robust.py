@@ -48,6 +48,7 @@ import numpy as np
 
 from .._checks import number, show
 from ..ensemble.spec import Run, Specification, callable_name
+from ..model.accuracy import LAW_V_MAX, law_substeps
 from ..params import ServoParams
 
 __all__ = ["SPREAD", "spread", "option_cases", "corner_cases", "sine_cases", "OPTIONS",
@@ -123,7 +124,7 @@ OPTIONS = {
 #: Speed up to which a friction law's own dynamics (the LuGre bristles) must stay stable
 #: [m/s] (the full-valve edges reach about 0.5 m/s): the substeps :func:`option_cases` gives
 #: the LuGre cases.
-LUGRE_V_MAX = 0.65
+LUGRE_V_MAX = LAW_V_MAX
 
 
 def _option_case(p, o: dict) -> dict:
@@ -131,12 +132,10 @@ def _option_case(p, o: dict) -> dict:
     for up to :data:`LUGRE_V_MAX` when it has fast dynamics of its own
     (:attr:`FrictionLaw.stiff <workbench.model.friction.FrictionLaw.stiff>`, at least the
     replay's :data:`~workbench.model.plant.DEFAULT_NSUB`), else left to the accuracy budget."""
-    from ..model.plant import DEFAULT_NSUB
     from ..options import ModelOptions
     case = {"model": o}
-    law = ModelOptions(**o).law
-    if law.stiff:
-        case["nsub"] = max(DEFAULT_NSUB, law.stable_substeps(p, LUGRE_V_MAX))
+    if ModelOptions(**o).law.stiff:
+        case["nsub"] = law_substeps(p, o, LUGRE_V_MAX)
     return case
 
 

@@ -90,6 +90,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._checks import number
+from ..model.accuracy import law_substeps
 from ..model.friction import get_law
 from ..model.valve import U_CENTRE, U_MAX, U_MIN
 from ..options import ModelOptions
@@ -272,11 +273,10 @@ def admissible_floor(params=None, model=None, y: float = -0.09) -> float:
 
 
 def _nsub(p, opts, nsub):
-    from ..model.plant import DEFAULT_NSUB
     if nsub is not None:
         return nsub
     # the friction law's own dynamics (LuGre's bristles) up to the travel's speeds
-    return max(DEFAULT_NSUB, opts.law.stable_substeps(p, _V_LUGRE))
+    return law_substeps(p, opts, _V_LUGRE)
 
 
 def travel(params=None, model=None, x0=None, y_to: float = 0.09, *, Ts: float = 1e-3,

@@ -95,6 +95,7 @@ from .frozen import (GAIN_DT, Y_GRID, RestModels, check_frozen, frozen_gain_marg
                      max_pole_magnitudes, pid_frequency_response)
 from .loop import (GM_MIN_DB, PID_STATE_NAMES, PM_MIN_DEG, Y0_DEFAULT, LoopAnalysis,
                    LoopMargins, MarginCheck, closed_loop, closed_loop_poles, discretize,
+                   frequency_response,
                    gm_cell, gm_phrase, kp_locus, loop_analysis, loop_frd, loop_transfer,
                    margins, max_pole_magnitude, pid_ss, pid_tf, plant_with_force,
                    stable_kp_range)
@@ -106,7 +107,7 @@ from .centre import CentreComparison, centre_comparison, centre_rates, plot_cent
 __all__ = ["STATE_NAMES", "REST_TOL", "PID_STATE_NAMES", "linearize",
            "natural_frequency_estimate", "PlantStructure", "structure", "modes", "Mode",
            "MODE_KINDS", "sweep", "pid_tf",
-           "pid_ss", "discretize", "loop_transfer", "loop_frd",
+           "pid_ss", "discretize", "loop_transfer", "loop_frd", "frequency_response",
            "closed_loop", "closed_loop_poles", "max_pole_magnitude", "LoopMargins", "margins",
            "pid_frequency_response", "margins_from_response", "max_pole_magnitudes",
            "stable_kp_range", "kp_locus", "linear_step", "StepComparison", "compare_step",

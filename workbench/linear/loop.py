@@ -54,6 +54,7 @@ from ._common import _check_Ts, _gains
 from .frozen import _omega_grid, margins_from_response
 
 __all__ = ["pid_tf", "discretize", "PID_STATE_NAMES", "pid_ss", "loop_transfer", "loop_frd",
+           "frequency_response",
            "closed_loop", "closed_loop_poles", "max_pole_magnitude", "gm_cell", "gm_phrase",
            "LoopMargins", "margins", "stable_kp_range", "kp_locus", "GM_MIN_DB", "PM_MIN_DEG",
            "Y0_DEFAULT", "plant_with_force", "MarginCheck", "LoopAnalysis", "loop_analysis"]
@@ -279,15 +280,55 @@ def _check_omega(omega, Ts):
     return np.sort(omega)
 
 
-def _frequency_response(sys, omega) -> np.ndarray:
-    """SISO discrete state space at z = exp(j w Ts): C (zI - A)^-1 B + D, by LU solves.
+def frequency_response(sys, omega) -> np.ndarray:
+    """The complex frequency response of a SISO state space at the frequencies `omega`
+    [rad/s]: ``C (sI - A)^-1 B + D`` at ``s = j w`` (continuous, ``sys.dt == 0``) or at
+    ``z = exp(j w dt)`` (discrete), by LU solves of the state space.
 
     The formula of python-control's own evaluation without slycot, bit for bit. (With slycot
     installed python-control evaluates by slycot's tb05ad, which is ~4e-5 relative off on
     the Table 4 loop at the gain crossover; this direct solve is within 3e-13 of a 40-digit
-    evaluation there, 1e-10 at 1e-4 rad/s.)"""
+    evaluation there, 1e-10 at 1e-4 rad/s.) It needs no transfer function, so it keeps the
+    digits that form loses near z = 1 (:func:`loop_transfer`) and works for any model of
+    :func:`workbench.linearize` (every model option).
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        A single-input single-output system, continuous or discrete (``dt > 0``).
+    omega : array_like
+        Angular frequencies [rad/s] (1-D); for a discrete system below its Nyquist
+        frequency pi/dt to be meaningful.
+
+    Returns
+    -------
+    numpy.ndarray
+        The complex response, one value per frequency, in the system's output unit per input
+        unit (the plant u -> y: [m/V]).
+
+    Examples
+    --------
+    >>> import numpy as np, workbench as wb
+    >>> lin = wb.linearize(wb.ServoParams.consistent(), 0.0)
+    >>> H = frequency_response(lin, [1.0, 10.0])
+    >>> [round(float(abs(h)) * 1e3, 3) for h in H]                     # [mm/V]
+    [21.486, 2.16]
+    >>> [round(float(np.degrees(np.angle(h))), 1) for h in H]          # [deg]
+    [-90.4, -94.3]
+    """
     A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
-    z = np.exp(1j * omega * sys.dt)
+    if B.shape[1] != 1 or C.shape[0] != 1:
+        raise ValueError(f"sys must have one input and one output, got {B.shape[1]} and "
+                         f"{C.shape[0]}")
+    omega = np.asarray(omega, dtype=float)
+    if omega.ndim != 1 or not np.all(np.isfinite(omega)):
+        raise ValueError(f"omega must be a 1-D array of finite frequencies [rad/s], got shape "
+                         f"{omega.shape}")
+    dt = getattr(sys, "dt", 0)
+    if dt is True or (dt is not None and dt < 0):
+        raise ValueError(f"sys must be continuous (dt = 0) or have a sample time dt > 0 s, "
+                         f"got dt = {dt!r}")
+    z = 1j * omega if not dt else np.exp(1j * omega * dt)
     M = z[:, None, None] * np.eye(A.shape[0])[None, :, :] - A[None, :, :]
     x = np.linalg.solve(M, np.broadcast_to(B, (z.size,) + B.shape))
     return (C[None, :, :] @ x)[:, 0, 0] + D[0, 0]
@@ -336,7 +377,7 @@ def loop_frd(lin, pid, Ts: float = 1e-3, omega=None):
     Ts = _check_Ts(Ts)
     omega = _check_omega(omega, Ts)
     L = loop_transfer(lin, pid, Ts)
-    return ct.FRD(_frequency_response(L, omega), omega, Ts, inputs=L.input_labels,
+    return ct.FRD(frequency_response(L, omega), omega, Ts, inputs=L.input_labels,
                   outputs=L.output_labels, name=L.name)
 
 

@@ -43,9 +43,20 @@ import threading
 import numpy as np
 
 from .._checks import number
+from ..options import ModelOptions
+from ..params import ServoParams
 
-__all__ = ["substeps", "probe_error", "stable_substeps", "RK4_REACH", "SAFETY", "PROBE_S",
-           "PROBE_TRAVEL", "MAX_NSUB", "DEFAULT_ACCURACY"]
+__all__ = ["substeps", "probe_error", "stable_substeps", "law_substeps", "RK4_REACH", "SAFETY",
+           "PROBE_S", "PROBE_TRAVEL", "MAX_NSUB", "DEFAULT_ACCURACY", "DEFAULT_NSUB",
+           "LAW_V_MAX"]
+
+#: RK4 substeps per 1 ms sample (step 1/3 ms) of the record replays and identification, which
+#: fix them; the simulator picks its own from an accuracy budget (:func:`substeps`).
+DEFAULT_NSUB = 3
+#: Speed [m/s] up to which a friction law's own dynamics (the LuGre bristles) must stay stable
+#: in a run that fixes its substeps (:func:`law_substeps`): the full-valve edges of the pulse
+#: runs reach about 0.5 m/s, beyond the 0.48 m/s of three substeps.
+LAW_V_MAX = 0.65
 
 #: Factor between the probe's error estimate and the budget it must meet [-].
 SAFETY = 10.0
@@ -92,6 +103,41 @@ def stable_substeps(plant, Ts: float, x0) -> int:
             lam = max(lam, float(np.max(np.abs(np.linalg.eigvals(J)))))
     lam *= math.sqrt(plant.params.Ps / max(min(x0[m.X_PA], x0[m.X_PB]), 1.0))
     return max(1, math.ceil(Ts * lam / RK4_REACH))
+
+
+def law_substeps(params=None, model=None, v_max: float = LAW_V_MAX, Ts: float = 1e-3) -> int:
+    """RK4 substeps per sample of a run that fixes them (the replays' and the studies' runs of
+    a model option): :data:`DEFAULT_NSUB`, or as many as the friction law's own dynamics need
+    up to the speed `v_max` [m/s] if more (the law's
+    :meth:`~workbench.model.friction.FrictionLaw.stable_substeps`; for LuGre's bristles
+    :func:`workbench.model.friction.lugre.lugre_nsub`).
+
+    Parameters
+    ----------
+    params : ServoParams, optional
+        The rig (default the consistent preset).
+    model : ModelOptions or dict, optional
+        The model options (default the base model); its friction law is asked.
+    v_max : float
+        Speed [m/s] up to which the law's dynamics must stay stable, > 0. Default
+        :data:`LAW_V_MAX`.
+    Ts : float
+        Sample time [s].
+
+    Examples
+    --------
+    >>> import workbench as wb
+    >>> p = wb.ServoParams.consistent()
+    >>> law_substeps(p), law_substeps(p, {"friction": "lugre"})
+    (3, 5)
+    >>> law_substeps(p, {"friction": "lugre"}, v_max=0.3)
+    3
+    """
+    p = ServoParams.coerce(params)
+    opts = ModelOptions.coerce(model)
+    v_max = number("v_max", v_max, "m/s", positive=True)
+    Ts = number("Ts", Ts, "s", positive=True)
+    return max(DEFAULT_NSUB, int(opts.law.stable_substeps(p, v_max, Ts)))
 
 
 def _probe(plant, x0, Ts: float, nsub: int, n: int):

@@ -16,7 +16,7 @@ import numpy as np
 from .._checks import choice, integer, number
 from ..params import ServoParams
 from ..options import ModelOptions
-from .accuracy import DEFAULT_ACCURACY, substeps
+from .accuracy import DEFAULT_ACCURACY, DEFAULT_NSUB, substeps
 from .compiled import BASE, kernels
 from .friction import CONTINUOUS
 from .operating import operating_point
@@ -35,9 +35,6 @@ X_Y, X_V, X_PA, X_PB = _M.X_Y, _M.X_V, _M.X_PA, _M.X_PB
 MODE_NAMES = _M.MODE_NAMES
 #: State names of the base model.
 STATE_NAMES = _M.STATE_NAMES
-#: RK4 substeps per 1 ms sample (step 1/3 ms) of the record replays and identification, which
-#: fix them; the simulator picks its own from an accuracy budget (:mod:`workbench.model.accuracy`).
-DEFAULT_NSUB = 3
 
 
 def check_state(x, nx: int = _M.NX, names=STATE_NAMES, units=None) -> np.ndarray:
