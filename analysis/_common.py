@@ -52,7 +52,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from workbench import plotting  # noqa: E402
+from workbench import metrics, plotting  # noqa: E402
 from workbench._io import atomic_write_bytes, atomic_write_text  # noqa: E402
 from workbench._precision import significant  # noqa: E402
 
@@ -123,6 +123,13 @@ def end_errors(res) -> list:
     """The error r - y [m] of a pulse run at :data:`END_TIMES` (the ends of the half
     periods)."""
     return [float(res.e[int(round(t / (res.t[1] - res.t[0])))]) for t in END_TIMES]
+
+
+def run_iae(res) -> float:
+    """The IAE [m s] of a whole run as the figure sets write it: every sample, the last one
+    too, stands for one sample period (:func:`workbench.metrics.iae` with ``t_stop = t[-1] +
+    Ts``; the integral over ``[t_0, t_end + Ts)``)."""
+    return metrics.iae(res.t, res.e, t_stop=float(res.t[-1] + (res.t[1] - res.t[0])))
 
 
 def thin(x) -> np.ndarray:

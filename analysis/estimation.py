@@ -570,7 +570,7 @@ def _activity(t, r, y, u):
     for e in (metrics.find_edges(r) if metrics.is_piecewise_constant(r) else []):
         keep[max(e - 1, 0):e + 2] = False
     return dict(iae=metrics.iae(t, r - y), rms=metrics.rms_error(t, r - y),
-                tv_u=float(np.sum(np.abs(du))),
+                tv_u=metrics.total_variation(u),
                 rms_du=float(np.sqrt(np.mean(du[keep] ** 2))),
                 centre_crossings=int(np.sum(np.diff(np.sign(u - 5.0)) != 0)))
 

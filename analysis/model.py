@@ -34,7 +34,7 @@ from workbench.model import LAW_V_MAX, law_substeps, static_friction
 from workbench.options import ModelOptions
 from workbench.plotting import PALETTE
 
-from ._common import SIZES, end_errors, md_table as _md, plt, poles, require, thin
+from ._common import SIZES, end_errors, md_table as _md, plt, poles, require, run_iae, thin
 
 TITLE = "Beyond the paper's model: each model option on the pulse runs, the linear plant, " \
     "friction, valve centre and the rig metric"
@@ -137,12 +137,11 @@ def _run_rows(runs):
     rows = {}
     for key, r in runs.items():
         pid, cas = r["pid"], r["cascade"]
-        dt = pid.t[1] - pid.t[0]
         em = metrics.edge_metrics(cas, bands=(1e-3, 5e-5))
         rows[key] = dict(
-            pid_iae=float(np.sum(np.abs(pid.e)) * dt),
+            pid_iae=run_iae(pid),
             pid_end=end_errors(pid),
-            cas_iae=float(np.sum(np.abs(cas.e)) * dt),
+            cas_iae=run_iae(cas),
             cas_worst=max(e["max_abs_error_after"] for e in em),
             cas_stays=all(e["stays_0.05mm"] for e in em),
             cas_end=end_errors(cas),

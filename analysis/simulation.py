@@ -17,7 +17,7 @@ from workbench import plotting
 
 from matplotlib.ticker import MaxNLocator
 
-from ._common import SIZES, end_errors, plt, require
+from ._common import SIZES, end_errors, plt, require, run_iae
 
 TITLE = "Nonlinear closed loop: the paper's pulse run under the Table 4 PID"
 T_END = 40.0
@@ -27,10 +27,9 @@ ERRATUM_GROUPS = {"R": ("R",), "friction": ("Fdf", "beta", "Fsfmax")}
 
 def _numbers(res):
     e = res.e
-    dt = res.t[1] - res.t[0]
     frac = {n: float(np.mean(res.mode == i)) for i, n in enumerate(res.mode_names)}
     return {
-        "IAE_m_s": float(np.sum(np.abs(e)) * dt),
+        "IAE_m_s": run_iae(res),
         "RMS_error_mm": float(np.sqrt(np.mean(e ** 2)) * 1e3),
         "final_error_mm": float(e[-1] * 1e3),
         "y_range_mm": [float(res.y.min() * 1e3), float(res.y.max() * 1e3)],

@@ -47,6 +47,29 @@ def test_simulate_writes_csv_and_png(tmp_path, capsys):
     np.testing.assert_allclose(res.y, direct.y, rtol=1e-9, atol=1e-15)   # 10-digit CSV
 
 
+def test_simulate_plot_goes_through_the_librarys_figure_writer(tmp_path, monkeypatch, capsys):
+    """--plot writes plotting.figure_bytes' bytes (no dates or versions in the file), through
+    an atomic write; the summary's IAE is metrics.iae with every sample for one period."""
+    from workbench import metrics, plotting
+    calls = []
+    real = plotting.figure_bytes
+
+    def spy(fig, fmt="png"):
+        calls.append(fmt)
+        data = real(fig, fmt)
+        calls.append(data)
+        return data
+    monkeypatch.setattr(plotting, "figure_bytes", spy)
+    out, svg = tmp_path / "run.csv", tmp_path / "run.svg"
+    assert main(["simulate", "--t-end", "0.5", "--out", str(out), "--plot", str(svg)]) == 0
+    assert calls[0] == "svg" and svg.read_bytes() == calls[1]
+    assert b"<dc:date>" not in calls[1]
+    res = wb.read_csv(out)
+    iae = metrics.iae(res.t, res.e, t_stop=res.t[-1] + (res.t[1] - res.t[0]))
+    assert f"IAE {iae:.4g} m s" in capsys.readouterr().out
+    assert _tmp_files(tmp_path) == []
+
+
 def test_params_file_and_params_command(tmp_path):
     toml = tmp_path / "p.toml"
     assert main(["params", "--preset", "paper", "--out", str(toml)]) == 0

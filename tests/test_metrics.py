@@ -313,3 +313,41 @@ def test_edge_metrics_stays_is_false_when_the_band_is_left_late():
 def test_bad_input_of_the_actuator_metrics(call, exc, match):
     with pytest.raises(exc, match=match):
         call()
+
+
+# ------------------------------------------------------------------ the one place (issue 23)
+def test_iae_with_t_stop_counts_the_last_sample():
+    """t_stop = t[-1] + Ts: every sample stands for one period, the whole-run IAE the figure
+    sets write (sum |e_k| Ts over all samples, to rounding: the compiled sum runs in time
+    order, numpy's pairwise)."""
+    rng = np.random.default_rng(23)
+    t = np.arange(4001) * 1e-3
+    e = rng.normal(0.0, 0.01, t.size)
+    assert_allclose(metrics.iae(t, e, t_stop=t[-1] + 1e-3), np.sum(np.abs(e)) * 1e-3,
+                    rtol=1e-12)
+    assert metrics.iae(t, e, t_stop=t[-1]) == metrics.iae(t, e)
+    assert metrics.iae([2.0], [-0.5], t_stop=3.0) == 0.5           # one sample: its own period
+    with pytest.raises(ValueError, match="t_stop must be >= the last sample time"):
+        metrics.iae(t, e, t_stop=t[-1] - 1e-3)
+    with pytest.raises(ValueError, match="t_stop"):
+        metrics.iae(t, e, t_stop=math.nan)
+
+
+def test_no_ad_hoc_iae_or_total_variation_outside_metrics():
+    """Every IAE (sum |e| dt) and total variation (sum |diff u|) of the library, the studies
+    and the notebooks goes through workbench.metrics: no source line sums absolute errors or
+    absolute differences by hand."""
+    import re
+    from pathlib import Path
+    root = Path(__file__).resolve().parent.parent
+    pattern = re.compile(r"(np\.)?sum\(\s*(np\.)?abs\(|abs\([^()]*(\([^()]*\))?[^()]*\)\.sum\(")
+    files = [f for d in ("workbench", "analysis", "examples") for f in (root / d).rglob("*.py")]
+    files += sorted((root / "notebooks").rglob("*.ipynb"))
+    found = []
+    for f in files:
+        if f.name in ("metrics.py", "_metrics_compiled.py", "_generated.py"):
+            continue
+        for k, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1):
+            if pattern.search(line) and "!=" not in line and ">=" not in line:
+                found.append(f"{f.relative_to(root)}:{k}: {line.strip()}")
+    assert found == []

@@ -50,7 +50,6 @@ from __future__ import annotations
 
 import argparse
 import inspect
-import io
 import math
 import os
 import re
@@ -392,7 +391,9 @@ def _reference(args, nums, params):
 
 def _simulate(args) -> str:
     import workbench as wb
+    from workbench import metrics
     from workbench._io import atomic_write_bytes
+    from workbench.plotting import figure_bytes
     nums = _check_numbers(args)
     outputs = [("--out", args.out)] + ([("--plot", args.plot)] if args.plot is not None else [])
     inputs = [("--params", args.params)] if args.params is not None else []
@@ -423,12 +424,8 @@ def _simulate(args) -> str:
         axs = res.plot()
         name = args.preset if args.params is None else os.path.basename(args.params)
         axs[0].set_title(f"{cname}, {args.reference} reference, {name}")
-        buf = io.BytesIO()
-        meta = {"png": {"Software": None}, "svg": {"Date": None},
-                "pdf": {"CreationDate": None}}[fmt]
-        axs[0].figure.savefig(buf, format=fmt, metadata=meta)
+        png = figure_bytes(axs[0].figure, fmt)       # no dates or versions in the file
         plt.close(axs[0].figure)
-        png = buf.getvalue()
     if args.out == STDOUT:
         res._write(sys.stdout)
     else:
@@ -436,7 +433,7 @@ def _simulate(args) -> str:
     if png is not None:
         atomic_write_bytes(args.plot, png)
     dt = float(res.t[1] - res.t[0]) if res.t.size > 1 else nums["Ts"]
-    iae = float(abs(res.e).sum() * dt)
+    iae = metrics.iae(res.t, res.e, t_stop=float(res.t[-1]) + dt)   # each sample for dt
     where = "standard output" if args.out == STDOUT else args.out
     return (f"wrote {where} ({res.t.size} samples, IAE {iae:.4g} m s, "
             f"final |e| {abs(res.e[-1]) * 1e3:.3g} mm)" + (f" and {args.plot}" if png else ""))

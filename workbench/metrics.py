@@ -178,7 +178,7 @@ def is_piecewise_constant(r, tol: float = 1e-9, min_samples: int = 5) -> bool:
 
 
 # ------------------------------------------------------------------------------ integrals
-def iae(t, e) -> float:
+def iae(t, e, t_stop: float | None = None) -> float:
     """Integral of the absolute error [m s], left rectangle rule (module conventions).
 
     Parameters
@@ -187,13 +187,27 @@ def iae(t, e) -> float:
         Sample times [s], strictly increasing.
     e : array_like
         Error r - y [m].
+    t_stop : float, optional
+        End [s] of the last sample's interval, >= t[-1]: the last sample counts for
+        ``t_stop - t[-1]``. Default: it ends the integral (weight 0). A run whose every sample
+        stands for one sample period Ts (the figure sets' IAE of a whole run, ``sum |e_k| Ts``
+        over all samples) passes ``t[-1] + Ts``.
 
     Examples
     --------
     >>> iae([0.0, 1.0, 2.0], [1.0, -2.0, 5.0])    # |1| x 1 s + |-2| x 1 s; the last sample ends it
     3.0
+    >>> iae([0.0, 1.0, 2.0], [1.0, -2.0, 5.0], t_stop=3.0)    # ... plus |5| x 1 s
+    8.0
     """
-    return float(_integrals(*_te(t, e))[0])
+    if t_stop is None:
+        return float(_integrals(*_te(t, e))[0])
+    t = _time(t, min_len=1)                # one sample is an integral with t_stop
+    e = _series("e", e, t.size)
+    t_stop = _finite_float("t_stop", t_stop, "s")
+    if not t_stop >= t[-1]:
+        raise ValueError(f"t_stop must be >= the last sample time {t[-1]:g} s, got {t_stop!r}")
+    return float(_integrals(t, e, t_stop)[0])
 
 
 def itae(t, e, t0: float | None = None) -> float:
