@@ -114,15 +114,27 @@ def upper_decade(x: float) -> float:
     return 0.0 if x == 0.0 else float(f"1e{math.ceil(math.log10(x) - 1e-9)}")
 
 
-#: The sample times [s] the pulse runs' end errors are read at: the last sample before each
-#: edge after the first (12, 22, 32 s) and the end of the 40 s run.
-END_TIMES = (11.999, 21.999, 31.999, 40.0)
+def end_samples(res) -> list:
+    """The samples at which a pulse run's end errors are read, from its reference's edges: the
+    last sample before each edge after the first (12, 22, 32 s of the paper's pulse) and the
+    run's last sample (40 s)."""
+    edges = metrics.find_edges(res.r)
+    return [int(k) - 1 for k in edges[1:]] + [int(res.t.size) - 1]
+
+
+def end_times(res) -> str:
+    """The times [s] of :func:`end_samples` as the tables head them, "12/22/32/40": the ends of
+    the half periods (a sample before an edge ends at the edge)."""
+    dt = float(res.t[1] - res.t[0])
+    ks = end_samples(res)
+    ts = [res.t[k] + dt for k in ks[:-1]] + [res.t[ks[-1]]]
+    return "/".join(f"{t:.6g}" for t in ts)
 
 
 def end_errors(res) -> list:
-    """The error r - y [m] of a pulse run at :data:`END_TIMES` (the ends of the half
+    """The error r - y [m] of a pulse run at :func:`end_samples` (the ends of the half
     periods)."""
-    return [float(res.e[int(round(t / (res.t[1] - res.t[0])))]) for t in END_TIMES]
+    return [float(res.e[k]) for k in end_samples(res)]
 
 
 def run_iae(res) -> float:
@@ -142,6 +154,16 @@ def md_table(header, rows) -> str:
     out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
     return "\n".join(out)
+
+
+def sci(x: float) -> str:
+    """A number as the prose and titles write it: ``%g`` from 0.01 to 1e4 (8, 0.625, 30),
+    else a short power of ten (1e-3, 1e-5, 5e-4, 2.5e-6)."""
+    x = float(x)
+    if x == 0.0 or 1e-2 <= abs(x) < 1e4:
+        return f"{x:g}"
+    m, e = f"{x:.6e}".split("e")
+    return f"{float(m):g}e{int(e)}"
 
 
 def require(study: str, cond, text: str) -> None:

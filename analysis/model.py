@@ -30,18 +30,17 @@ import numpy as np
 import workbench as wb
 from workbench import linear, metrics
 import workbench.identification as ident
-from workbench.model import LAW_V_MAX, law_substeps, static_friction
+from workbench.model import DEFAULT_NSUB, ENDSTOP, LAW_V_MAX, law_substeps, static_friction
 from workbench.options import ModelOptions
 from workbench.plotting import PALETTE
 
-from ._common import SIZES, end_errors, md_table as _md, plt, poles, require, run_iae, thin
+from ._common import (SIZES, end_errors, end_times, md_table as _md, plt, poles, require,
+                      run_iae, thin)
 
 TITLE = "Beyond the paper's model: each model option on the pulse runs, the linear plant, " \
     "friction, valve centre and the rig metric"
 
 T_END = 40.0
-#: Pulse edges [s] (the end errors are read at _common.END_TIMES).
-EDGES = (2.0, 12.0, 22.0, 32.0)
 #: The edge shown in the cascade's zoom [s].
 ZOOM_EDGE = 22.0
 #: The models compared, by key: the base, each extension alone, and all of them.
@@ -92,6 +91,21 @@ BASE = STYLES["base"][0]
 #: Speed up to which the LuGre bristles must stay stable in the cascade's runs [m/s] (its
 #: full-valve edges reach about 0.5 m/s, beyond the 0.48 m/s of 3 substeps).
 LUGRE_V_MAX = LAW_V_MAX
+
+
+def _edge_sample(res, t_edge: float) -> int:
+    """The sample of the reference's edge at `t_edge` [s] (of :func:`metrics.find_edges`)."""
+    edges = metrics.find_edges(res.r)
+    k = int(edges[np.argmin(np.abs(res.t[edges] - t_edge))])
+    if abs(res.t[k] - t_edge) > 0.5 * res.Ts:
+        raise ValueError(f"the run's reference has no edge at {t_edge:g} s")
+    return k
+
+
+def _or(items) -> str:
+    """'1, 2, 4 or 6'."""
+    items = [str(i) for i in items]
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " or " + items[-1]
 
 
 def _pct(v, base):
@@ -146,11 +160,11 @@ def _run_rows(runs):
             cas_stays=all(e["stays_0.05mm"] for e in em),
             cas_end=end_errors(cas),
             cas_rise=max(e["rise_time"] for e in em),
-            cas_stop=bool(np.any(cas.mode == 3)))
+            cas_stop=bool(np.any(cas.mode == ENDSTOP)))
     return rows
 
 
-def _runs_table(rows):
+def _runs_table(rows, ends):
     b = rows["base"]
     out = []
     for key, r in rows.items():
@@ -163,9 +177,9 @@ def _runs_table(rows):
                     "/".join(f"{e * 1e3:+.4f}" for e in r["cas_end"]),
                     f"{r['cas_rise']:.3f}"])
     head = ["model", "PID: IAE [mm s]", "PID: IAE change [%]",
-            "PID: e at 12/22/32/40 s [mm]", "cascade: IAE [mm s]", "cascade: IAE change [%]",
+            f"PID: e at {ends} s [mm]", "cascade: IAE [mm s]", "cascade: IAE change [%]",
             "cascade: worst abs(e) from 1 s [mm]", "cascade: stays within 0.05 mm?",
-            "cascade: e at 12/22/32/40 s [mm]", "cascade: rise 10-90 %, worst [s]"]
+            f"cascade: e at {ends} s [mm]", "cascade: rise 10-90 %, worst [s]"]
     return _md(head, out)
 
 
@@ -187,7 +201,8 @@ def _fig_pid(fs, runs, rows):
         ax.set_ylabel("|e| = |r - y| [mm]")
     for ax in axs[-1]:
         ax.set_xlabel("time [s]")
-    fig.suptitle("Table 4 PID, 40 s pulse, consistent preset: each extension (colour) against "
+    fig.suptitle(f"Table 4 PID, {T_END:g} s pulse, consistent preset: each extension (colour) "
+                 "against "
                  "the paper's model (grey)")
     fs.save(fig, "pid_traces", "Table 4 PID pulse run: the error of each extended model "
             "against the base model's")
@@ -195,9 +210,10 @@ def _fig_pid(fs, runs, rows):
 
 def _fig_cascade(fs, runs, rows):
     fig, axs = plt.subplots(3, 3, sharex=True, sharey=True, figsize=SIZES["grid"])
-    k0 = int(round((ZOOM_EDGE - 0.2) / 1e-3))
-    k1 = int(round((ZOOM_EDGE + 3.0) / 1e-3))
     base = runs["base"]["cascade"]
+    k_edge = _edge_sample(base, ZOOM_EDGE)
+    k0 = k_edge - int(round(0.2 / base.Ts))
+    k1 = k_edge + int(round(3.0 / base.Ts))
     tb = base.t[k0:k1] - ZOOM_EDGE
     for ax, key in zip(axs.flat, EXTENSIONS):
         res = runs[key]["cascade"]
@@ -216,10 +232,12 @@ def _fig_cascade(fs, runs, rows):
         ax.set_ylabel("|e| [mm]")
     for ax in axs[-1]:
         ax.set_xlabel(f"time after the {ZOOM_EDGE:g} s edge [s]")
-    fig.suptitle("Force cascade (tuned on the base model), the 22 s edge: each extension "
+    fig.suptitle(f"Force cascade (tuned on the base model), the {ZOOM_EDGE:g} s edge: each "
+                 "extension "
                  "(colour) against the base (grey);\nworst |e| from 1 s after any edge; "
                  "dotted: the 0.05 mm target band")
-    fs.save(fig, "cascade_traces", "Force cascade pulse run, the 22 s edge: the error of each "
+    fs.save(fig, "cascade_traces", f"Force cascade pulse run, the {ZOOM_EDGE:g} s edge: the "
+            "error of each "
             "extended model against the base model's")
 
 
@@ -490,10 +508,10 @@ def build(fs) -> None:
 
     fs.sections.append(f"""## Findings (numbers from this build)
 
-* **The Table 4 PID barely notices the extensions.** Its 40 s pulse run creeps on every model
+* **The Table 4 PID barely notices the extensions.** Its {T_END:g} s pulse run creeps on every model
   (it ends {-b['pid_end'][-1] * 1e3:.1f} mm short on the base model); the IAE moves by at most
   {abs(pid_moves[biggest_pid]):.1f} % ({LABELS[biggest_pid]}). The end errors move most with
-  the continuous centre ({rows['continuous']['pid_end'][-1] * 1e3:+.1f} mm at 40 s against
+  the continuous centre ({rows['continuous']['pid_end'][-1] * 1e3:+.1f} mm at {T_END:g} s against
   {b['pid_end'][-1] * 1e3:+.1f} mm) and with all options on
   ({rows['all']['pid_end'][-1] * 1e3:+.1f} mm); why the continuous centre creeps faster is not
   analysed here.
@@ -541,12 +559,21 @@ def build(fs) -> None:
   {LABELS[biggest_tr]}, {tr_moves[biggest_tr] * 1e3:+.3f} mm): a calibration on a real rig
   record would have to tell these apart.
 """)
-    fs.sections.append("## The pulse runs (consistent preset, 40 s, Ts = 1 ms)\n\n"
+    base_pid = runs["base"]["pid"]
+    pid_nsub = sorted({int(r["pid"].meta["nsub"]) for r in runs.values()})
+    cas_nsub = {k: int(r["cascade"].meta["nsub"]) for k, r in runs.items()}
+    _require(cas_nsub["lugre"] == law_substeps(p, VARIANTS["lugre"], LUGRE_V_MAX)
+             and all(n == DEFAULT_NSUB for k, n in cas_nsub.items()
+                     if not VARIANTS[k].law.stiff), "the cascade's substeps as stated")
+    fs.sections.append(f"## The pulse runs (consistent preset, {T_END:g} s, Ts = "
+                       f"{base_pid.Ts * 1e3:g} ms)\n\n"
                        "The Table 4 PID and the tuned force cascade (`ForceCascade.tuned`, "
                        "designed on the base model, run unchanged); e = r - y. The LuGre runs of "
-                       f"the cascade use {law_substeps(p, VARIANTS['lugre'], LUGRE_V_MAX)} substeps "
-                       f"(`lugre_nsub` up to {LUGRE_V_MAX:g} m/s), every other run the "
-                       "default 3.\n\n" + _runs_table(rows))
+                       f"the cascade use {cas_nsub['lugre']} substeps (`law_substeps`: "
+                       f"`lugre_nsub` up to {LUGRE_V_MAX:g} m/s), the other cascade runs the "
+                       f"fixed default {DEFAULT_NSUB}; the PID runs take theirs from the "
+                       f"accuracy budget ({_or(pid_nsub)} substeps by model)."
+                       "\n\n" + _runs_table(rows, end_times(base_pid)))
     fs.sections.append("## Modes of the linear plant at mid-stroke\n\n"
                        "`workbench.linear.modes` names each pole by its participation "
                        "factors.\n\n" + _modes_table(lins))

@@ -17,7 +17,7 @@ from workbench import plotting
 
 from matplotlib.ticker import MaxNLocator
 
-from ._common import SIZES, end_errors, plt, require, run_iae
+from ._common import SIZES, end_errors, plt, require, run_iae, sci
 
 TITLE = "Nonlinear closed loop: the paper's pulse run under the Table 4 PID"
 T_END = 40.0
@@ -94,6 +94,10 @@ def _erratum_text(er) -> tuple:
     return title, text
 
 
+def _require(cond, text):
+    require("simulation", cond, text)
+
+
 def build(fs) -> None:
     runs = {}
     for preset in ("consistent", "paper"):
@@ -101,7 +105,9 @@ def build(fs) -> None:
         res = pulse_run(p)
         runs[preset] = res
         axs = res.plot()
-        axs[0].set_title(f"{preset} preset: pulse reference, Table 4 PID (Kp 8, Ki 1e-5, Kd 1e-4)")
+        pid = wb.IncrementalPID.table4()
+        axs[0].set_title(f"{preset} preset: pulse reference, Table 4 PID (Kp {sci(pid.kp)}, "
+                         f"Ki {sci(pid.ki)}, Kd {sci(pid.kd)})")
         fs.save(axs[0].figure, f"pulse_{preset}",
                 f"Pulse run, {preset} preset: position, valve command, chamber pressures, "
                 "friction mode")
@@ -111,7 +117,8 @@ def build(fs) -> None:
                                    "pb_Pa": res.pb[keep], "u_V": res.u[keep],
                                    "mode": res.mode[keep]},
                header=f"workbench {wb.__version__}: pulse run, Table 4 PID, preset {preset}, "
-                      "every 10th sample (Ts = 1 ms)\nmode: 0 stick, 1 band, 2 slip, 3 endstop")
+                      f"every 10th sample (Ts = {res.Ts * 1e3:g} ms)\nmode: "
+                      + ", ".join(f"{i} {n}" for i, n in enumerate(res.mode_names)))
         fs.numbers[preset] = _numbers(res)
 
     # which printed value matters: the consistent preset with one group printed
@@ -152,7 +159,8 @@ def build(fs) -> None:
     axs[0].text(0.01, 0.04, f"all inside the zero band |v| <= Dv = {p.Dv * 1e3:.0f} mm/s "
                 f"(its edge -Dv is off this scale)", transform=axs[0].transAxes)
     axs[0].set_ylabel("velocity [mm/s]")
-    axs[0].set_title("Creeping inside the zero-velocity band (consistent preset, t = 0.8-1.1 s):"
+    axs[0].set_title("Creeping inside the zero-velocity band (consistent preset, t = "
+                     f"{res.t[sl.start]:.1f}-{res.t[sl.stop]:.1f} s):"
                      "\nbreakaway, slide at Ff = Fsfmax, instant re-stick when |Fp| < Fsfmax")
     fp = p.A * (res.pa - res.pb)
     axs[1].plot(res.t[sl], np.abs(fp[sl]), label="|Fp| = A |Pa - Pb| [N]")
@@ -168,11 +176,21 @@ def build(fs) -> None:
     axs[2].set_xlabel("time [s]")
     fs.save(fig, "creep_zoom", "Creeping: velocity sawtooth and mode switches inside samples")
 
+    ref = wb.reference.pulse().settings
+    target = ref["bias"] + ref["amplitude"]                  # the upper level [m]
+    half = ref["period"] * ref["width"] / 100.0              # [s]
+    _require(abs(ref["bias"] + target) < 1e-12, "the pulse's levels are +/- one target")
+    stuck = fs.numbers["consistent"]["mode_fraction"]
+    _require(stuck["stick"] + stuck["band"] > 0.95, "the slider is inside the zero band almost "
+             "all the time")
+    _require(min(abs(e) for e in end_errors(res)) > 1e-3, "the Table 4 PID does not reach the "
+             "targets within a half period")
     fs.sections.append(
-        "The consistent preset's friction (static 31.9 N, band |v| <= 0.12 m/s) keeps the "
-        "slider inside the zero-velocity band almost all the time: it creeps in short "
-        "breakaway-and-stick cycles (see `creep_zoom.png`) and, with Kp = 8 V/m, does not reach "
-        "the +/-90 mm targets within a 10 s half period. " + erratum_text + " Numbers in "
+        f"The consistent preset's friction (static {p.Fsfmax:.1f} N, band |v| <= {p.Dv:g} m/s) "
+        "keeps the slider inside the zero-velocity band almost all the time: it creeps in short "
+        "breakaway-and-stick cycles (see `creep_zoom.png`) and, with Kp = "
+        f"{wb.IncrementalPID.table4().kp:g} V/m, does not reach the +/-{target * 1e3:.0f} mm "
+        f"targets within a {half:g} s half period. " + erratum_text + " Numbers in "
         "`index.json` (`erratum_runs`); every 10th sample of the two presets' runs in the "
         "CSV files.")
 

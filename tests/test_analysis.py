@@ -221,7 +221,7 @@ def test_model_set_bode_and_end_errors():
     import numpy as np
 
     import workbench as wb
-    from analysis._common import END_TIMES, end_errors
+    from analysis._common import end_errors, end_samples, end_times
     from analysis.model import bode
     lin = wb.linearize(wb.ServoParams.consistent(), 0.0, model={"spool": True})
     w = np.array([1.0, 100.0, 1000.0])
@@ -229,8 +229,10 @@ def test_model_set_bode_and_end_errors():
     ref = np.abs(ct.frequency_response(lin, w).complex.ravel())
     assert mag == pytest.approx(ref, rel=1e-6)
     t = np.arange(40001) * 1e-3
-    run = SimpleNamespace(t=t, e=t.copy())
-    assert end_errors(run) == pytest.approx(list(END_TIMES))
+    run = SimpleNamespace(t=t, e=t.copy(), r=wb.reference.pulse()(t))
+    assert end_samples(run) == [11999, 21999, 31999, 40000]     # from the reference's edges
+    assert end_errors(run) == pytest.approx([11.999, 21.999, 31.999, 40.0])
+    assert end_times(run) == "12/22/32/40"
 
 
 @pytest.mark.slow
