@@ -7,12 +7,14 @@ import math
 
 import numpy as np
 
+from workbench import metrics
 from workbench.model.plant import ENDSTOP
+from workbench.params import ServoParams
 from workbench.plotting import OKABE_ITO, SIZES
 
 from ._common import DECIMATE, plt, thin  # noqa: F401 (DECIMATE: re-exported)
 from ._controllers_runs import (COLORS, GAIN_DT, LABELS, PRESETS, SINE_COLORS, T_END, T_LONG,
-                                TS, VARIANTS, WINDOW, _intervals)
+                                VARIANTS, WINDOW, _intervals)
 
 
 
@@ -28,9 +30,10 @@ def _fig_pulse_response(fs, allruns):
         runs = allruns[preset]["pulse"]
         ax, az = axs[i, 0], axs[i, 1]
         r = runs["pid4"]
+        y_stop = ServoParams.preset(preset).y_max * 1e3          # the end stop [mm]
         for a in (ax, az):
             a.plot(thin(r.t), thin(r.r) * 1e3, "k--", lw=1, label="reference")
-            a.axhline(100.0, color="k", lw=2, alpha=0.5)
+            a.axhline(y_stop, color="k", lw=2, alpha=0.5)
         for key in ("pid4", "rbf5", "pid_rbf5_end"):
             res = runs[key]
             kw = dict(color=COLORS[key], lw=1.4 if key != "pid_rbf5_end" else 1.0,
@@ -43,11 +46,11 @@ def _fig_pulse_response(fs, allruns):
         ax.set(xlabel="time [s]", ylabel="position y [mm]", xlim=(0, T_END),
                title=f"{preset} preset: pulse response (cf. Fig. 22)")
         ax.set_ylim(top=112.0)
-        ax.text(0.3, 101.5, "end stop +100 mm", fontsize="small", va="bottom")
+        ax.text(0.3, y_stop + 1.5, f"end stop +{y_stop:.0f} mm", fontsize="small", va="bottom")
         if i == 0:
             handles, labels = ax.get_legend_handles_labels()
         # zoom: the approach to +90 mm after the edge at 22 s, around the target
-        k32 = int(round(32.0 / TS)) - 1
+        k32 = int(metrics.find_edges(r.r)[3]) - 1         # the sample before the 32 s edge
         ys = np.array([runs[k].y[k32] for k in ("pid4", "rbf5", "pid_rbf5_end")]) * 1e3
         lo, hi = min(ys.min(), 89.0) - 4.0, min(max(ys.max(), 91.0) + 1.5, 102.0)
         band = az.fill_between([22, 32], 89.0, 91.0, color=OKABE_ITO["bluish green"], alpha=0.2,

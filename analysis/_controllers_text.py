@@ -85,7 +85,10 @@ def _pulse_facts(runs, params):
     es = rbf.mode == ENDSTOP
     first_hit = float(rbf.t[np.argmax(es)]) if np.any(es) else math.nan
     dki = np.diff(rec["ki"])
+    target = float(np.max(np.abs(rbf.r)))                 # the pulse's levels are +/- it [m]
     return dict(
+        edge_times=[float(pid.t[k]) for k in mp.edges], t_end=float(pid.t[-1]),
+        y_stop=params.y_max, past_target=params.y_max - target,
         iae_pid=mp.overall["iae"], iae_rbf=mr.overall["iae"], iae_hind=mh.overall["iae"],
         band_pid=sum(not math.isnan(s["t_band"]) for s in edges_p),
         band_rbf=sum(not math.isnan(s["t_band"]) for s in edges_r),
@@ -147,8 +150,9 @@ def _verdict(preset, pf, sf, fz):
         lines.append(
             f"The RBF loop overshoots (by {', '.join(_mm(v) for v in pf['over_rbf'])} per edge) "
             f"and is pinned at the end stop {pf['endstop_pct']:.1f} % of the run, first at "
-            f"t = {pf['first_endstop']:.2f} s; the end stop at 100 mm is 10 mm past the "
-            f"target, so its steady-state error there is 10 mm (PID: "
+            f"t = {pf['first_endstop']:.2f} s; the end stop at {pf['y_stop'] * 1e3:.0f} mm is "
+            f"{pf['past_target'] * 1e3:.0f} mm past the target, so its steady-state error there "
+            f"is {pf['past_target'] * 1e3:.0f} mm (PID: "
             f"{', '.join(_mm(v) for v in pf['ss_pid'])}; RBF: "
             f"{', '.join(_mm(v) for v in pf['ss_rbf'])}).")
     else:
@@ -157,7 +161,7 @@ def _verdict(preset, pf, sf, fz):
             f"; steady-state error PID {', '.join(_mm(v) for v in pf['ss_pid'])}, RBF "
             f"{', '.join(_mm(v) for v in pf['ss_rbf'])}.")
     lines.append(
-        f"Mechanism: over the 40 s Kp moves {pf['kp0']:.4f} -> {pf['kp1']:.4f} V/m "
+        f"Mechanism: over the {pf['t_end']:g} s Kp moves {pf['kp0']:.4f} -> {pf['kp1']:.4f} V/m "
         f"({100 * (pf['kp1'] / pf['kp0'] - 1):+.2f} %), Kd {pf['kd0']:.3g} -> {pf['kd1']:.3g} "
         f"({100 * (pf['kd1'] / pf['kd0'] - 1):+.0f} %, negligible next to Kp at this size), and Ki {pf['ki0']:.3g} -> {pf['ki1']:.3g} per sample "
         f"(x{pf['ki1'] / pf['ki0']:.0f}; an integral gain of {pf['ki1'] / TS:.2f} V/(m s)). "
@@ -220,7 +224,7 @@ def _headline(facts, noise_rows, sens, long):
     d_c = [a - b for a, b in pc["rise_pairs"]]
     lc, lp = long["consistent"], long["paper"]
     paper_rbf_worse = lp["pulse"]["iae_rbf"][-1] > lp["pulse"]["iae_pid"][-1]
-    never_c = [f"{t:.0f} s" for t, v in zip((2, 12, 22, 32), pc["rise_pid"]) if math.isnan(v)]
+    never_c = [f"{t:.0f} s" for t, v in zip(pc["edge_times"], pc["rise_pid"]) if math.isnan(v)]
     n_c, n_p = nz[("consistent", "sine", "rbf6", "N(0, 0.1 mm)")], nz[("paper", "sine", "rbf6",
                                                                        "N(0, 0.1 mm)")]
     q_c, q_p = nz[("consistent", "sine", "pid6", "N(0, 0.1 mm)")], nz[("paper", "sine", "pid6",
@@ -237,11 +241,13 @@ def _headline(facts, noise_rows, sens, long):
         f"{' and '.join(never_c)} within the 10 s half-period at all). IAE "
         f"{pc['iae_rbf']:.3f} against "
         f"{pc['iae_pid']:.3f} m s ({_pct_less(pc['iae_rbf'], pc['iae_pid']):.0f} % less). The "
-        f"RBF loop comes within 1 mm of the target on {pc['band_rbf']} of 4 edges (PID "
+        f"RBF loop comes within 1 mm of the target on {pc['band_rbf']} of {pc['n_edges']} "
+        "edges (PID "
         f"{pc['band_pid']}), but by passing through it: from t = {pc['first_endstop']:.1f} s it "
-        f"runs into the end stop 10 mm past the target and stays there until the next edge "
+        f"runs into the end stop {pc['past_target'] * 1e3:.0f} mm past the target and stays "
+        "there until the next edge "
         f"({pc['endstop_pct']:.0f} % of the run), so it stays within 1 mm on {pc['settle_rbf']} "
-        f"of 4 edges (PID {pc['settle_pid']}).",
+        f"of {pc['n_edges']} edges (PID {pc['settle_pid']}).",
         f"**Paper preset, pulse: hardly.** Rise times RBF {rises(pp, 'rbf')} against PID "
         f"{rises(pp, 'pid')}; IAE {pp['iae_rbf']:.3f} against {pp['iae_pid']:.3f} m s "
         f"({_pct_less(pp['iae_rbf'], pp['iae_pid']):.0f} % less). The RBF loop enters the "

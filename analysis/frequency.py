@@ -22,7 +22,7 @@ from workbench import plotting
 from workbench.model.valve import U_CENTRE
 from workbench.plotting import PALETTE
 
-from ._common import LOCATED_DIGITS, PLOT_DIGITS, SIZES, plt, poles, rounded
+from ._common import LOCATED_DIGITS, PLOT_DIGITS, SIZES, plt, poles, require, rounded
 
 __all__ = ["TITLE", "build", "margins_rows"]
 
@@ -589,8 +589,15 @@ def build(fs) -> None:
     fs.numbers["nyquist_counts"] = {g: dict(N=n, Z=z) for g, (n, z) in counts.items()}
 
     c4 = mid[("consistent", "Table 4")]
+    pc = _p("consistent")
+    y_end = max(POSITIONS)
+    wn_end = linear.structure(linear.linearize(pc, y_end)).omega_n
+    dp_break = pc.Fsfmax / pc.A                         # [Pa] to break away from rest
+    require("frequency", fs.numbers["validation_nrms"]["consistent, 1 mm"] > 0.5,
+            "a 1 mm step never breaks away: the linear model is wrong by the whole step")
     fs.sections += [
-        "## Margins table\n\nForward side at rest, Ts = 1 ms; `margins.csv` holds the same "
+        f"## Margins table\n\nForward side at rest, Ts = {TS * 1e3:g} ms; `margins.csv` holds "
+        "the same "
         "numbers. The lower edge of the stable Kp range is 0 everywhere: with Ki and Kd held the "
         "loop is (barely) stable at Kp = 0, its slowest mode then having a time constant of "
         "hours.\n\n" + table_md,
@@ -599,10 +606,12 @@ def build(fs) -> None:
         f"{c4['w_pc']:.1f} rad/s (the pneumatic resonance), phase margin {c4['pm']:.1f} deg at "
         f"{c4['w_gc']:.3f} rad/s; stable for 0 < Kp < {c4['kp_max']:.0f} V/m. The loop is "
         "Kp Kv / s around crossover, so it is very slow (time constant 1/(Kp Kv) = "
-        f"{1 / (8 * structure['consistent']['velocity_gain']):.1f} s) and very robust.\n"
+        f"{1 / (GAINS['Table 4'][0] * structure['consistent']['velocity_gain']):.1f} s) and "
+        "very robust.\n"
         "- The plant is an integrator, a pneumatic spring-mass pair and a slow mean-pressure "
         "pole that a zero nearly cancels. The pair is slowest at mid-stroke (wn = "
-        f"{structure['consistent']['omega_n']:.1f} rad/s, 177 rad/s at +/-90 mm) and least "
+        f"{structure['consistent']['omega_n']:.1f} rad/s, {wn_end:.0f} rad/s at "
+        f"+/-{y_end * 1e3:.0f} mm) and least "
         "damped at the stroke ends; heavier loads make it slower and less damped "
         "(wn ~ 1/sqrt(m), zeta ~ 1/sqrt(m)); a higher supply makes it faster and less damped. "
         f"Damping: zeta = {structure['consistent']['zeta']:.2f} (consistent: friction 10x the "
@@ -614,8 +623,9 @@ def build(fs) -> None:
         "viscous friction and the slow pressure pole p: wn^2 = est^2 + (beta/m)(ca + cb) + "
         "ca cb - 2 zeta wn |p|, exactly.\n"
         "- Friction decides whether the linear model means anything: with the consistent "
-        "preset a 1 mm step never breaks away (31.9 N of static friction needs 65 kPa of "
-        "pressure difference) and the linear model is wrong by the whole step (NRMS "
+        f"preset a 1 mm step never breaks away ({pc.Fsfmax:.1f} N of static friction needs "
+        f"{dp_break / 1e3:.0f} kPa of pressure difference) and the linear model is wrong by "
+        "the whole step (NRMS "
         f"{fs.numbers['validation_nrms']['consistent, 1 mm']:.2f}); with viscous friction "
         "only, nonlinear and linear agree to "
         f"{fs.numbers['validation_nrms']['consistent, viscous friction only, 1 mm']:.4f} "

@@ -15,6 +15,9 @@ over several noise seeds against their reported uncertainty.
 """
 from __future__ import annotations
 
+import inspect
+import math
+
 import numpy as np
 
 import workbench as wb
@@ -22,7 +25,7 @@ import workbench.identification as ident
 from workbench import plotting
 from workbench.plotting import PALETTE
 
-from ._common import STD_DIGITS, SIZES, plt, rounded
+from ._common import STD_DIGITS, SIZES, plt, require, rounded, sci
 
 ORANGE, GREEN, PURPLE = PALETTE[1], PALETTE[2], PALETTE[4]
 GREY = PALETTE[7]
@@ -30,6 +33,10 @@ GREY = PALETTE[7]
 TITLE = "Validation: calibration of C (bisection) and least squares against a synthetic rig record"
 SEEDS = (11, 12)        # extra noise realisations for the least-squares spread
 FIT_NAMES = ("C", "mass", "Fdf")
+#: The bisections' bracket and tolerance on C [-].
+BRACKET, TOL = (0.3, 1.0), 1e-3
+#: The subset fit of the prose: Fdf left at the preset.
+SUBSET = ("C", "mass")
 
 
 
@@ -56,7 +63,7 @@ def _fig_bisection(fs, grid, gm, fine, fm, bis, sgn):
         sc = ax.scatter(hv, hm * 1e3, c=hs, cmap="viridis", s=26, zorder=3,
                         label="bisection evaluations")
         ax.axvline(ident.EXAMPLE_TRUTH["C"], color="k", lw=1, ls="--",
-                   label="hidden truth C = 0.58")
+                   label=f"hidden truth C = {ident.EXAMPLE_TRUTH['C']:g}")
         ax.set_xlabel("C [-]")
         ax.set_ylabel("stable mean |y_sim - y_exp| [mm]")
         if zoom:
@@ -75,7 +82,7 @@ def _fig_bisection(fs, grid, gm, fine, fm, bis, sgn):
         widths = [hi - lo for lo, hi in res.brackets]
         ax.semilogy(np.arange(len(widths)), widths, marker="o", ms=3,
                     label=f"{lab}: C = {res.value:.4f}, {res.nfev} replays")
-    ax.axhline(1e-3, color="k", lw=0.7, ls=":", label="tol = 1e-3")
+    ax.axhline(TOL, color="k", lw=0.7, ls=":", label=f"tol = {sci(TOL)}")
     ax.set_xlabel("bisection step [-]")
     ax.set_ylabel("bracket width [-]")
     ax.set_title("convergence")
@@ -85,14 +92,18 @@ def _fig_bisection(fs, grid, gm, fine, fm, bis, sgn):
                               "bracket width per step for both methods")
 
 
+def _require(cond, text):
+    require("validation", cond, text)
+
+
 def build(fs) -> None:
     data = ident.load_example()
     preset = wb.ServoParams.consistent()
     truth = preset.replace(**ident.EXAMPLE_TRUTH)
 
     # ---------------------------------------------------------------- calibrations
-    bis = ident.bisect(data, "C", (0.3, 1.0), tol=1e-3, method="dichotomous")
-    sgn = ident.bisect(data, "C", (0.3, 1.0), tol=1e-3, method="signed")
+    bis = ident.bisect(data, "C", BRACKET, tol=TOL, method="dichotomous")
+    sgn = ident.bisect(data, "C", BRACKET, tol=TOL, method="signed")
     fit = ident.fit_parameters(data, FIT_NAMES)
     sim_preset = ident.replay_closed_loop(data, preset)
     m_preset = ident.compare(data, sim_preset)
@@ -148,7 +159,8 @@ def build(fs) -> None:
             "C": [h["value"] for h in hist], "stable_mean_abs_m": [h["mean_abs"] for h in hist],
             "lead_m": [h["lead"] for h in hist]},
            header="dichotomous bisection of C on the stable mean |y_sim - y_exp|, bracket "
-                  "[0.3, 1], tol 1e-3\nstep -1: the end checks (metric falls into the bracket)")
+                  f"[{BRACKET[0]:g}, {BRACKET[1]:g}], tol {sci(TOL)}\nstep -1: the end checks "
+                  "(metric falls into the bracket)")
 
     _fig_bisection(fs, grid, gm, fine, fm, bis, sgn)
 
@@ -224,9 +236,9 @@ def build(fs) -> None:
     numbers = dict(
         truth=ident.EXAMPLE_TRUTH,
         bisection_dichotomous=dict(C=bis.value, replays=bis.nfev, steps=bis.iterations,
-                                   error_pct=_pct(bis.value, 0.58)),
+                                   error_pct=_pct(bis.value, ident.EXAMPLE_TRUTH["C"])),
         bisection_signed=dict(C=sgn.value, replays=sgn.nfev, steps=sgn.iterations,
-                              error_pct=_pct(sgn.value, 0.58)),
+                              error_pct=_pct(sgn.value, ident.EXAMPLE_TRUTH["C"])),
         least_squares={n: dict(value=fit.values[n], std=_std(fit.std[n]),
                                std_ar1=_std(fit.std_ar1[n]),
                                error_pct=_pct(fit.values[n], ident.EXAMPLE_TRUTH[n]))
@@ -243,7 +255,7 @@ def build(fs) -> None:
         paper=dict(mean_abs_m=ident.PAPER_MEAN_ERROR, pct=ident.PAPER_PCT, C=ident.PAPER_C))
     fs.json("validation", numbers)
     fs.numbers.update(
-        C_truth=0.58, C_bisection=round(bis.value, 5), C_signed=round(sgn.value, 5),
+        C_truth=ident.EXAMPLE_TRUTH["C"], C_bisection=round(bis.value, 5), C_signed=round(sgn.value, 5),
         C_least_squares=round(fit.values["C"], 5), mass_least_squares=round(fit.values["mass"], 4),
         Fdf_least_squares=round(fit.values["Fdf"], 3),
         stable_pct_preset=round(m_preset.stable.pct, 3),
@@ -258,22 +270,40 @@ def build(fs) -> None:
         f"{spread[n]['max_abs_error_pct']:.2g} % | "
         f"{_pct(fit_clean.values[n], ident.EXAMPLE_TRUTH[n]):+.2g} % |"
         for n in FIT_NAMES)
+    T = ident.EXAMPLE_TRUTH
+    sigma = wb.SensorModel().sigma                     # the record's position noise [m]
+    mean_n = math.sqrt(2.0 / math.pi)                  # mean |n| / sigma of white noise
+    _require(abs(m_truth.stable.mean_abs / (mean_n * sigma) - 1) < 0.25,
+             "the generating parameters reproduce the record to its sensor noise")
+    _require(m_mid.stable.pct > 0.5 * ident.PAPER_PCT, "a start-position mismatch alone gives "
+             "an error of the size the paper reports")
+    sub = ident.fit_parameters(data, SUBSET)
+    sub_mass = _pct(sub.values["mass"], T["mass"])
+    _require(sub_mass < -20.0 and abs(_pct(sub.values["C"], T["C"])) < 0.5,
+             "fitting C and mass alone returns C right and biases the mass low")
+    _require(all(abs(b - T["C"]) <= TOL / 2 for b in cols["C_bisection"]),
+             "every seed's bisection lands within tol / 2 of the truth")
+    diff_step = inspect.signature(ident.fit_parameters).parameters["diff_step"].default
     fs.sections.append(
-        "The \"measured\" record is the shipped synthetic example (hidden C = 0.58, mass "
-        "0.55 kg, Fdf 24 N; sensor noise in the loop; start at the end stop). Every "
+        "The \"measured\" record is the shipped synthetic example (hidden C = "
+        f"{T['C']:g}, mass {T['mass']:g} kg, Fdf {T['Fdf']:g} N; sensor noise in the loop; "
+        "start at the end stop). Every "
         "calibration starts from the consistent preset and sees only the file.\n\n"
         "| parameter | truth | preset | bisection | least squares +/- std_ar1 | error | "
         f"max error over {len(rows)} seeds | error, noise-free record |\n"
         "|---|---|---|---|---|---|---|---|\n" + lsq_rows +
         "\n\n"
-        f"Metric (stable part, from the first reference edge at 2 s; mean |y_sim - y_exp| in "
-        f"% of the 200 mm stroke): preset C = 0.625: {m_preset.stable.pct:.3f} %; after the "
+        f"Metric (stable part, from the first reference edge at {m_preset.t_stable:g} s; mean "
+        f"|y_sim - y_exp| in % of the {preset.stroke * 1e3:g} mm stroke): preset C = "
+        f"{preset.C:g}: {m_preset.stable.pct:.3f} %; after the "
         f"bisection: {bis.metric.stable.pct:.4f} %; least squares: "
         f"{fit.metric.stable.pct:.4f} %; the generating parameters themselves: "
         f"{m_truth.stable.pct:.4f} % ({m_truth.stable.mean_abs * 1e6:.2g} um: the sensor noise "
-        f"itself, mean |n| = 0.8 sigma = 0.8 x 5.3 um). Replayed from mid-stroke, as the paper's "
+        f"itself, mean |n| = {mean_n:.1f} sigma = {mean_n:.1f} x {sigma * 1e6:.1f} um). "
+        "Replayed from mid-stroke, as the paper's "
         f"simulation was, with the calibrated C: {m_mid.stable.pct:.2f} % - a start-position "
-        f"mismatch alone gives an error of the size the paper reports (2.588 %).\n\n"
+        f"mismatch alone gives an error of the size the paper reports ({ident.PAPER_PCT:g} "
+        "%).\n\n"
         "The Jacobian's standard deviations describe the curvature of the fitted well only. "
         "Over the noise seeds the RMS of (estimate - truth) / std_ar1 is "
         + ", ".join(f"{spread[n]['rms_error_over_std_ar1']:.1f} for {n}" for n in FIT_NAMES)
@@ -289,15 +319,16 @@ def build(fs) -> None:
         + ": the sensor noise, though "
         "averaged over the windows, moves the optimiser on the rugged, stick-slip-shaped cost "
         "(the module notes of `workbench.identification.calibrate` explain the window means and "
-        "the 2 % difference step). Fitting a subset (C and mass with Fdf left at the preset) "
-        "biases the mass by about "
-        "-30 %: the fit absorbs the friction error (`tests/identification/test_calibrate.py`). "
+        f"the {100 * diff_step:g} % difference step). Fitting a subset (C and mass with Fdf "
+        "left at the preset) biases the mass by about "
+        f"{sub_mass:+.0f} %: the fit absorbs the friction error "
+        "(`tests/identification/test_calibrate.py`). "
         + ("The bisection's result is the same on every seed: its comparisons are far above "
            "the noise, so it lands on the same final bracket, "
            if len(set(cols["C_bisection"])) == 1 else
            f"The bisection's results span {min(cols['C_bisection']):.5f} to "
            f"{max(cols['C_bisection']):.5f}, ")
-        + "within tol / 2 = 5e-4 of the truth as the method promises.")
+        + f"within tol / 2 = {sci(TOL / 2)} of the truth as the method promises.")
 
 
 if __name__ == "__main__":  # pragma: no cover

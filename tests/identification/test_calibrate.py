@@ -98,8 +98,8 @@ def test_least_squares_bad_input(rig_noise_free, kw, message):
 
 def test_fitting_a_subset_biases_it(rig_example):
     """Fit C and mass but leave Fdf at the preset's 26.3 N (truth 24 N): C still comes out
-    right, the mass absorbs the friction error (about 0.38 kg for 0.55). A fit is only as
-    good as the parameters it is not fitting."""
+    right, the mass absorbs the friction error (0.354 kg for 0.55, figures/validation). A fit
+    is only as good as the parameters it is not fitting."""
     fit = ident.fit_parameters(rig_example, ("C", "mass"))
     assert abs(fit.values["C"] / TRUTH["C"] - 1) < 0.005
     assert fit.values["mass"] < 0.9 * TRUTH["mass"]

@@ -51,9 +51,10 @@ independent (``std``) and once inflated for their lag-1 autocorrelation rho by
 ``std_ar1`` is too small by a factor of 1-3 there. Read it as a lower bound.
 
 A fit is only as good as what it does not fit: with Fdf left at the preset's 26.3 N (truth
-24 N), fitting C and the mass returns C right and a mass 30 % low, which absorbs the friction
-error. Bisection of C alone is robust to such errors (C dominates the closed-loop creep speed:
-1 % of C moves the metric by about 0.4 mm, 20 % of the mass by about 0.05 mm).
+24 N), fitting C and the mass returns C right and a mass about 35 % low (0.354 kg for 0.55),
+which absorbs the friction error. Bisection of C alone is robust to such errors (C dominates
+the closed-loop creep speed: 1 % of C moves the metric by about 0.4 mm, 20 % of the mass by
+about 0.05 mm).
 
 """
 from __future__ import annotations
