@@ -22,7 +22,8 @@ from workbench import plotting
 from workbench.model.valve import U_CENTRE
 from workbench.plotting import PALETTE
 
-from ._common import LOCATED_DIGITS, PLOT_DIGITS, SIZES, plt, poles, require, rounded
+from ._common import (LOCATED_DIGITS, PLOT_DIGITS, SIZES, md_table, plt, poles, require,
+                      rounded)
 
 __all__ = ["TITLE", "build", "margins_rows"]
 
@@ -68,15 +69,12 @@ def margins_rows():
 
 
 def _markdown_table(rows):
-    head = ("| preset | gains | y0 [mm] | GM [dB] | w_pc [rad/s] | PM [deg] | w_gc [rad/s] | "
-            "max abs(z) | stable Kp [V/m] |")
-    lines = [head, "|" + "---|" * 9]
-    for r in rows:
-        lines.append(f"| {r['preset']} | {r['gains']} (Kp {r['kp']:g}) | {r['y0'] * 1e3:+.0f} | "
-                     f"{gm_cell(r['gm_db'], 2)} | {r['w_pc']:.2f} | {r['pm']:.2f} | "
-                     f"{r['w_gc']:.4f} | "
-                     f"{r['max_pole']:.8f} | (0, {r['kp_max']:.1f}) |")
-    return "\n".join(lines)
+    head = ["preset", "gains", "y0 [mm]", "GM [dB]", "w_pc [rad/s]", "PM [deg]", "w_gc [rad/s]",
+            "max abs(z)", "stable Kp [V/m]"]
+    cells = [[r["preset"], f"{r['gains']} (Kp {r['kp']:g})", f"{r['y0'] * 1e3:+.0f}",
+              gm_cell(r["gm_db"], 2), f"{r['w_pc']:.2f}", f"{r['pm']:.2f}", f"{r['w_gc']:.4f}",
+              f"{r['max_pole']:.8f}", f"(0, {r['kp_max']:.1f})"] for r in rows]
+    return md_table(head, cells)
 
 
 # --------------------------------------------------------------------------- figures

@@ -255,7 +255,8 @@ def build(fs) -> None:
         paper=dict(mean_abs_m=ident.PAPER_MEAN_ERROR, pct=ident.PAPER_PCT, C=ident.PAPER_C))
     fs.json("validation", numbers)
     fs.numbers.update(
-        C_truth=ident.EXAMPLE_TRUTH["C"], C_bisection=round(bis.value, 5), C_signed=round(sgn.value, 5),
+        C_truth=ident.EXAMPLE_TRUTH["C"], C_bisection=round(bis.value, 5),
+        C_signed=round(sgn.value, 5),
         C_least_squares=round(fit.values["C"], 5), mass_least_squares=round(fit.values["mass"], 4),
         Fdf_least_squares=round(fit.values["Fdf"], 3),
         stable_pct_preset=round(m_preset.stable.pct, 3),
