@@ -212,6 +212,23 @@ def test_a_timed_build_changes_no_tracked_file(tmp_path):
 
 
 # ------------------------------------------------------------------ the model-options set
+def test_model_set_asks_the_library():
+    """The model-options study keeps no library logic of its own (issue 23, item 3): the static
+    friction, the fixed substeps and the frequency response are the library's
+    (tests/model/test_steady.py, tests/linear/test_python_control.py)."""
+    import numpy as np
+
+    import analysis.model as study
+    import workbench as wb
+    from workbench import linear, model
+    assert study.static_friction is model.static_friction
+    assert study.law_substeps is model.law_substeps
+    assert not hasattr(study, "nsub_for")
+    lin = wb.linearize(wb.ServoParams.consistent(), 0.0, model={"lines": True})
+    w = np.logspace(-2, 4, 50)
+    assert np.array_equal(study.bode(lin, w)[0], np.abs(linear.frequency_response(lin, w)))
+
+
 def test_model_set_bode_and_end_errors():
     """analysis.model.bode draws workbench.linear.frequency_response (tests/linear); end_errors
     reads the half-period ends."""
