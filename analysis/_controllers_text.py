@@ -88,6 +88,7 @@ def _pulse_facts(runs, params):
     target = float(np.max(np.abs(rbf.r)))                 # the pulse's levels are +/- it [m]
     return dict(
         edge_times=[float(pid.t[k]) for k in mp.edges], t_end=float(pid.t[-1]),
+        half_period=float(np.min(np.diff(pid.t[mp.edges]))),
         y_stop=params.y_max, past_target=params.y_max - target,
         iae_pid=mp.overall["iae"], iae_rbf=mr.overall["iae"], iae_hind=mh.overall["iae"],
         band_pid=sum(not math.isnan(s["t_band"]) for s in edges_p),
@@ -238,7 +239,7 @@ def _headline(facts, noise_rows, sens, long):
         f"but only by overshooting into the end stop.** Rise times (10-90 % of the step from "
         f"where the slider was) of the four edges: RBF {rises(pc, 'rbf')} against PID "
         f"{rises(pc, 'pid')} (the PID does not complete 90 % of the steps at "
-        f"{' and '.join(never_c)} within the 10 s half-period at all). IAE "
+        f"{' and '.join(never_c)} within the {pc['half_period']:g} s half-period at all). IAE "
         f"{pc['iae_rbf']:.3f} against "
         f"{pc['iae_pid']:.3f} m s ({_pct_less(pc['iae_rbf'], pc['iae_pid']):.0f} % less). The "
         f"RBF loop comes within 1 mm of the target on {pc['band_rbf']} of {pc['n_edges']} "
