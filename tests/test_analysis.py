@@ -212,34 +212,33 @@ def test_a_timed_build_changes_no_tracked_file(tmp_path):
 
 
 # ------------------------------------------------------------------ the model-options set
-def test_model_set_static_friction_is_read_from_each_model():
-    """analysis.model.static_friction: Eq. 22 slides at Fsfmax in the band and on its line
-    above; the F_stop variant at F_stop; LuGre's steady state is the Stribeck curve."""
+def test_model_set_asks_the_library():
+    """The model-options study keeps no library logic of its own (issue 23, item 3): the static
+    friction, the fixed substeps and the frequency response are the library's
+    (tests/model/test_steady.py, tests/linear/test_python_control.py)."""
+    import numpy as np
+
+    import analysis.model as study
     import workbench as wb
-    from analysis.model import VARIANTS, static_friction
-    p = wb.ServoParams.consistent()
-    v = [0.05, 0.3]
-    base = static_friction(p, VARIANTS["base"], v)
-    assert base == pytest.approx([p.Fsfmax, p.Fdf + p.beta * 0.3], abs=1e-9)
-    stop = static_friction(p, VARIANTS["zeroband_stop"], v)
-    assert stop[0] == pytest.approx(p.F_stop, abs=1e-9)
-    g = p.Fc + (p.Fs - p.Fc) * math.exp(-(0.3 / p.vs) ** 2)
-    assert static_friction(p, VARIANTS["stribeck"], [0.3])[0] == pytest.approx(
-        g + p.sigma2 * 0.3, abs=1e-9)
-    assert static_friction(p, VARIANTS["lugre"], v) == pytest.approx(
-        static_friction(p, VARIANTS["stribeck"], v), abs=1e-6)
+    from workbench import linear, model
+    assert study.static_friction is model.static_friction
+    assert study.law_substeps is model.law_substeps
+    assert not hasattr(study, "nsub_for")
+    lin = wb.linearize(wb.ServoParams.consistent(), 0.0, model={"lines": True})
+    w = np.logspace(-2, 4, 50)
+    assert np.array_equal(study.bode(lin, w)[0], np.abs(linear.frequency_response(lin, w)))
 
 
 def test_model_set_bode_and_end_errors():
-    """analysis.model.bode is the state space's response; end_errors reads the half-period
-    ends."""
+    """analysis.model.bode draws workbench.linear.frequency_response (tests/linear); end_errors
+    reads the half-period ends."""
     from types import SimpleNamespace
 
     import control as ct
     import numpy as np
 
     import workbench as wb
-    from analysis._common import END_TIMES, end_errors
+    from analysis._common import end_errors, end_samples, end_times
     from analysis.model import bode
     lin = wb.linearize(wb.ServoParams.consistent(), 0.0, model={"spool": True})
     w = np.array([1.0, 100.0, 1000.0])
@@ -247,8 +246,10 @@ def test_model_set_bode_and_end_errors():
     ref = np.abs(ct.frequency_response(lin, w).complex.ravel())
     assert mag == pytest.approx(ref, rel=1e-6)
     t = np.arange(40001) * 1e-3
-    run = SimpleNamespace(t=t, e=t.copy())
-    assert end_errors(run) == pytest.approx(list(END_TIMES))
+    run = SimpleNamespace(t=t, e=t.copy(), r=wb.reference.pulse()(t))
+    assert end_samples(run) == [11999, 21999, 31999, 40000]     # from the reference's edges
+    assert end_errors(run) == pytest.approx([11.999, 21.999, 31.999, 40.0])
+    assert end_times(run) == "12/22/32/40"
 
 
 @pytest.mark.slow
