@@ -251,9 +251,11 @@ def _load_params(args):
 
 # ---------------------------------------------------------------- controllers and figures
 def _add_controller_options(parser) -> None:
-    from .controllers.registry import NAMES
-    names = ", ".join(f"{n} ({d})" for n, (_, _, d) in NAMES.items())
-    parser.add_argument("--controller", choices=tuple(NAMES), default="pid", metavar="NAME",
+    from .controllers.registry import entries
+    catalogue = entries()                 # the controller catalogue, registered ones included
+    names = ", ".join(f"{e.name} ({e.description})" for e in catalogue)
+    parser.add_argument("--controller", choices=tuple(e.name for e in catalogue), default="pid",
+                        metavar="NAME",
                         help=f"controller (default: pid): {names}")
     parser.add_argument("--kp", type=float, help="proportional gain, replacing the preset's "
                                                  "(its unit is the controller's: V/m for the "
