@@ -32,7 +32,7 @@ _BARS = (("absolute", "absolute targets (0.05 mm from 1 s, rise 0.4 s, ...)"),
 
 
 def _dashed(name):
-    return "--" if name.endswith("-adaptive") else "-"
+    return registry.entry(name).style.get("ls", "-")
 
 
 def shares(fs, judged, cfg, label, color):

@@ -9,10 +9,12 @@ the same on both presets; compensators and observers are designed on the preset 
 The tables, the targets table and the frozen-gain margins are computed here, and every number
 in the prose comes from these runs; a finding that stops holding raises instead of being
 printed. Tuning is not part of the build (the presets carry the tuned values).
+
+The controllers, their labels and colours are the catalogue's (:func:`controllers`:
+``workbench.controllers.registry.study("design")``): one entry there adds one here.
 """
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -20,12 +22,12 @@ from matplotlib.lines import Line2D
 
 import workbench as wb
 from workbench import metrics, plotting
+from workbench.controllers import registry
 from workbench.design import loop_analysis
 from workbench.design.benchmark import (BANDS, NOISY_BAND, SINE_WINDOW, TARGETS, benchmark,
                                         relative_targets_rows, targets)
 from workbench.linear.loop import gm_cell
 from workbench.model.valve import U_MAX
-from workbench.plotting import PALETTE
 
 from ._common import SIZES, md_table as _md, plt, require, thin
 
@@ -38,34 +40,29 @@ SEED = 0
 ZOOM_EDGE = 22.0
 
 
-@functools.lru_cache(maxsize=None)
-def _lqr_gains():
-    return wb.design.lqr().gains          # designed once, on the consistent preset
-
-
-CONTROLLERS = {
-    "pid4": lambda p, ref: wb.IncrementalPID.table4(),
-    "rbf": lambda p, ref: wb.RBFTunedPID.table5() if ref == "pulse" else wb.RBFTunedPID.table6(),
-    "pid": lambda p, ref: wb.PositionalPID.tuned(),
-    "lqr": lambda p, ref: wb.StateFeedback(*_lqr_gains(), params=p),
-    "cascade": lambda p, ref: wb.ForceCascade.tuned(params=p),
-    "smc": lambda p, ref: wb.SlidingMode(params=p),
-}
-LABELS = {
-    "pid4": "incremental PID, Table 4",
-    "rbf": "RBF-tuned PID, Table 5 / 6",
-    "pid": "positional PID, tuned",
-    "lqr": "PVA+I state feedback, LQR",
-    "cascade": "force cascade, tuned",
-    "smc": "sliding mode",
-}
-#: The house palette (Okabe-Ito): the paper's controllers grey and orange, the designs blue,
-#: purple, vermillion, green.
-COLORS = dict(pid4=PALETTE[7], rbf=PALETTE[1], pid=PALETTE[0], lqr=PALETTE[4],
-              cascade=PALETTE[3], smc=PALETTE[2])
+#: The paper's controllers of the catalogue (the others of the study are the designs).
+PAPER = ("pid", "rbf")
 #: The designs the issue's targets are about (the research's best two).
-BEST = ("cascade", "smc")
-DESIGNED = ("pid", "lqr", "cascade", "smc")
+BEST = ("cascade", "sliding")
+
+
+def controllers() -> dict:
+    """The study's controllers, from the catalogue (``registry.study("design")``, its order):
+    name -> ``factory(params, reference)``."""
+    return {e.name: e.factory for e in registry.study("design")}
+
+
+def designed() -> tuple:
+    """The designs among the study's controllers (all but the paper's), in catalogue order."""
+    return tuple(n for n in controllers() if n not in PAPER)
+
+
+def _label(name: str) -> str:
+    return registry.entry(name).label_in("design")
+
+
+def _color(name: str):
+    return registry.entry(name).color
 
 
 # ----------------------------------------------------------------------------- formatting
@@ -100,9 +97,9 @@ def _pulse_table(bench, preset, sensor):
     lab = metrics.band_label(band)
     shown = (1e-3, BANDS[-1]) + ((NOISY_BAND,) if sensor == "noisy" else ())
     rows = []
-    for n in CONTROLLERS:
+    for n in controllers():
         r = bench.row(n, preset, "pulse", sensor)
-        rows.append([LABELS[n], _f(r["iae"], 1e3, 1),
+        rows.append([_label(n), _f(r["iae"], 1e3, 1),
                      _per_edge(bench, n, preset, sensor, "rise_time")]
                     + [_stays(bench, n, preset, sensor, b) for b in shown]
                     + ["yes" if r[f"stays_{lab}"] else "NO",
@@ -119,9 +116,9 @@ def _pulse_table(bench, preset, sensor):
 
 def _sine_table(bench, preset, sensor):
     rows = []
-    for n in CONTROLLERS:
+    for n in controllers():
         r = bench.row(n, preset, "sine", sensor)
-        rows.append([LABELS[n], _f(r["iae"], 1e3, 1), _f(r["max_abs_error_p2"], 1e3, 3),
+        rows.append([_label(n), _f(r["iae"], 1e3, 1), _f(r["max_abs_error_p2"], 1e3, 3),
                      _f(r["rms_p2"], 1e3, 3), _f(r["endstop_time"], 1, 3),
                      "yes" if r["touches_stop"] else "no", f"{r['tv']:.0f}"])
     head = ["controller", "IAE [mm s]", "max abs(e), 2nd period [mm]", "RMS, 2nd period [mm]",
@@ -157,7 +154,7 @@ def verdicts(tg, rel):
 
 
 def _targets_table(rows, rel):
-    names = list(CONTROLLERS)
+    names = list(controllers())
     by_key = {r["key"]: r for r in rows + rel}
     out = []
     for key, which in ORDER:
@@ -175,22 +172,24 @@ def _targets_table(rows, rel):
     out.append(["**every absolute target**"] + ["**yes**" if va[n] else "no" for n in names])
     out.append(["**every relative target** (against the rig's own valve limit)"]
                + ["**yes**" if vr[n] else "no" for n in names])
-    return _md(["target"] + [LABELS[n] for n in names], out)
+    return _md(["target"] + [_label(n) for n in names], out)
 
 
 def _margin_rows(preset):
     p = wb.ServoParams.preset(preset)
     out = {}
-    for n in DESIGNED:
-        la = loop_analysis(CONTROLLERS[n](p, "pulse"), p)
-        out[n] = la
+    make = controllers()
+    for n in designed():
+        c = make[n](p, "pulse")
+        if hasattr(c, "linear_part"):         # a design without a linear part has no row
+            out[n] = loop_analysis(c, p)
     return out
 
 
 def _margins_table(ms):
     rows = []
     for n, la in ms.items():
-        rows.append([LABELS[n], "/".join(gm_cell(g) for g in la.gm_db),
+        rows.append([_label(n), "/".join(gm_cell(g) for g in la.gm_db),
                      "/".join(_f(p, 1, 1) for p in la.pm),
                      "/".join(_f(w, 1, 0) for w in la.w_gc),
                      _f(max(la.max_pole), 1, 8), "yes" if la.meets() else "NO"])
@@ -219,8 +218,9 @@ def _friction_sensitivity():
     nominal = wb.ServoParams.consistent()
     plant = wb.Plant(nominal.replace(Fsfmax=1.2 * nominal.Fsfmax))
     out = {}
-    for n in ("pid", "cascade", "smc"):
-        res = wb.simulate(plant, CONTROLLERS[n](nominal, "pulse"), wb.reference.pulse(), T_END)
+    make = controllers()
+    for n in ("positional", "cascade", "sliding"):
+        res = wb.simulate(plant, make[n](nominal, "pulse"), wb.reference.pulse(), T_END)
         out[n] = max(r["max_abs_error_after"] for r in metrics.edge_metrics(res))
     return out
 
@@ -237,7 +237,7 @@ def _multiples(names, columns, size=MULTIPLES_SIZE):
     fig, axs = plt.subplots(len(names), len(columns), sharex=True, sharey="col", figsize=size,
                             squeeze=False)
     for i, n in enumerate(names):
-        axs[i, 0].set_title(LABELS[n], loc="left", fontsize="medium", color=COLORS[n],
+        axs[i, 0].set_title(_label(n), loc="left", fontsize="medium", color=_color(n),
                             fontweight="bold")
         for j, lab in enumerate(columns):
             axs[i, j].set_ylabel(lab)
@@ -264,12 +264,12 @@ def _error_floor(traces, lo=1e-6):
 
 
 def _fig_pulse(fs, bench, preset):
-    names = list(CONTROLLERS)
+    names = list(controllers())
     fig, axs = _multiples(names, ["y [mm]", "|e| [mm]", "u [V]", "Pa, Pb [MPa abs]"])
     errs = []
     for i, n in enumerate(names):
         res = bench.runs[(n, preset, "pulse", "ideal")]
-        t, c = thin(res.t), COLORS[n]
+        t, c = thin(res.t), _color(n)
         axs[i, 0].plot(t, thin(res.r) * 1e3, "k--", lw=0.8)
         axs[i, 0].plot(t, thin(res.y) * 1e3, color=c, lw=1)
         e = np.abs(thin(res.e)) * 1e3
@@ -302,11 +302,11 @@ def _fig_edge(fs, bench, preset):
     lim = wb.design.valve_limit(p, None, -0.09, 0.09)
     R = wb.design.RELATIVE_TARGETS
     t_rel = max(R["within"], lim.arrival_time + R["after_arrival"])
-    names = list(DESIGNED)
+    names = list(designed())
     fig, axs = _multiples(names, ["|e| [mm]", "u [V]", "A (Pa - Pb) [N]"])
     errs = []
     for i, n in enumerate(names):
-        c = COLORS[n]
+        c = _color(n)
         for sensor, ls in (("ideal", "-"), ("noisy", ":")):
             res = bench.runs[(n, preset, "pulse", sensor)]
             t = res.t[k0:k1] - ZOOM_EDGE
@@ -346,12 +346,12 @@ def _fig_edge(fs, bench, preset):
 
 
 def _fig_sine(fs, bench, preset):
-    names = list(CONTROLLERS)
+    names = list(controllers())
     fig, axs = _multiples(names, ["y [mm]", "|e| [mm]", "u [V]"])
     errs = []
     for i, n in enumerate(names):
         res = bench.runs[(n, preset, "sine", "ideal")]
-        t, c = thin(res.t), COLORS[n]
+        t, c = thin(res.t), _color(n)
         axs[i, 0].plot(t, thin(res.r) * 1e3, "k--", lw=0.8)
         axs[i, 0].plot(t, thin(res.y) * 1e3, color=c, lw=1)
         e = np.abs(thin(res.e)) * 1e3
@@ -380,10 +380,10 @@ def _fig_limit(fs, bench, open_loop):
     ax.plot(open_loop.t, open_loop.y * 1e3, "k", lw=2, label=f"full valve ({U_MAX:g} V) from "
             "rest at -90 mm, open loop")
     k0 = int(round(ZOOM_EDGE / 1e-3))
-    for n in DESIGNED:
+    for n in designed():
         res = bench.runs[(n, "consistent", "pulse", "ideal")]
-        ax.plot(res.t[k0:k0 + 1000] - ZOOM_EDGE, res.y[k0:k0 + 1000] * 1e3, color=COLORS[n],
-                lw=1, label=f"{LABELS[n]}, edge at {ZOOM_EDGE:g} s")
+        ax.plot(res.t[k0:k0 + 1000] - ZOOM_EDGE, res.y[k0:k0 + 1000] * 1e3, color=_color(n),
+                lw=1, label=f"{_label(n)}, edge at {ZOOM_EDGE:g} s")
     ax.set_xlabel("time after the edge [s]")
     ax.set_ylabel("position y [mm]")
     ax.set_xlim(0, 1.0)
@@ -397,11 +397,14 @@ def _require(cond, text):
     require("design study", cond, text)
 
 
+#: How the findings name the controllers they are about (another design: "the <label>").
+_PROSE = dict(pid="the Table 4 PID", rbf="the RBF-tuned PID", positional="the tuned positional PID",
+              lqr="the LQR state feedback", cascade="the tuned force cascade",
+              sliding="the sliding mode")
+
+
 def _names(keys):
-    prose = dict(pid4="the Table 4 PID", rbf="the RBF-tuned PID", pid="the tuned positional PID",
-                 lqr="the LQR state feedback", cascade="the tuned force cascade",
-                 smc="the sliding mode")
-    w = [prose[n] for n in keys]
+    w = [_PROSE.get(n, f"the {_label(n)}") for n in keys]
     return "none" if not w else w[0] if len(w) == 1 else ", ".join(w[:-1]) + " and " + w[-1]
 
 
@@ -410,12 +413,13 @@ def _relative_finding(tg, tg_paper, rel, bound):
     R = wb.design.RELATIVE_TARGETS
     _, vr = verdicts(tg, rel["consistent"])
     va_p, vr_p = verdicts(tg_paper, rel["paper"])
-    ratios = [rel["consistent"][0][n][0] for n in DESIGNED]
+    designs = designed()
+    ratios = [rel["consistent"][0][n][0] for n in designs]
     _require(min(ratios) >= 1.0, "no design rises faster than the valve limit on the consistent "
              "preset (it is a bound)")
-    lost = [n for n in DESIGNED if va_p[n] and not vr_p[n]]
+    lost = [n for n in designs if va_p[n] and not vr_p[n]]
     t_rel = max(R["within"], bound.arrival_time + R["after_arrival"])
-    beat = [n for n in DESIGNED if rel["paper"][0][n][0] < 1.0]
+    beat = [n for n in designs if rel["paper"][0][n][0] < 1.0]
     text = (f"* **Against the rig's own valve limit** (the relative targets, "
             f"`wb.design.relative_targets`: rise <= {R['rise_factor']:g} x the valve-limited "
             f"rise, the band from max({R['within']:g} s, the valve-limited 90 % arrival + "
@@ -426,8 +430,8 @@ def _relative_finding(tg, tg_paper, rel, bound):
             f"{max(ratios):.3f} x the limit, and the band is asked from "
             + (f"{R['within']:g} s, as in the absolute set" if t_rel <= R["within"] else
                f"{t_rel:.3f} s") + ". Every "
-            f"relative target is met by {_names([n for n in DESIGNED if vr[n]])} on the "
-            f"consistent preset, and by {_names([n for n in DESIGNED if vr_p[n]])} on the paper "
+            f"relative target is met by {_names([n for n in designs if vr[n]])} on the "
+            f"consistent preset, and by {_names([n for n in designs if vr_p[n]])} on the paper "
             f"preset")
     if lost:
         rr = rel["paper"][0]
@@ -448,44 +452,45 @@ def _relative_finding(tg, tg_paper, rel, bound):
 
 def _findings(bench, tg, tg_paper, ms, limit, sens, rel, bound):
     T = TARGETS
-    met = {n: all(r[n][1] for r in tg if r[n][1] is not None) for n in CONTROLLERS}
-    met_paper = {n: all(r[n][1] for r in tg_paper if r[n][1] is not None) for n in CONTROLLERS}
-    _require(met["cascade"] and met["smc"], "cascade and sliding mode meet every target on the "
-             "consistent preset")
-    prose = dict(pid="the tuned positional PID", lqr="the LQR state feedback",
-                 cascade="the tuned force cascade", smc="the sliding mode")
-    winners = [prose[n] for n in DESIGNED if met[n]]
+    designs = designed()
+    met = {n: all(r[n][1] for r in tg if r[n][1] is not None) for n in controllers()}
+    met_paper = {n: all(r[n][1] for r in tg_paper if r[n][1] is not None)
+                 for n in controllers()}
+    _require(met["cascade"] and met["sliding"], "cascade and sliding mode meet every target on "
+             "the consistent preset")
+    winners = [_names([n]) for n in designs if met[n]]
     winners = ", ".join(winners[:-1]) + " and " + winners[-1] if len(winners) > 1 else winners[0]
-    _require(met_paper["smc"], "the sliding mode meets every target on the paper preset")
-    _require(ms["cascade"].meets() and not ms["smc"].meets(), "the cascade meets the margin "
+    _require(met_paper["sliding"], "the sliding mode meets every target on the paper preset")
+    _require(ms["cascade"].meets() and not ms["sliding"].meets(), "the cascade meets the margin "
              "criterion, the sliding mode does not")
     rise_l, vmax, _ = limit
-    rises = [r["rise_time"] for n in DESIGNED
+    rises = [r["rise_time"] for n in designs
              for r in bench.edges(controller=n, preset="consistent", reference="pulse",
                                   sensor="ideal")]
     _require(min(rises) > 0.95 * rise_l, "no design rises more than 5 % faster than the valve")
-    pid, pid4 = (bench.row(n, "consistent", "pulse", "ideal")["iae"] for n in ("pid", "pid4"))
+    pid, pid4 = (bench.row(n, "consistent", "pulse", "ideal")["iae"]
+                 for n in ("positional", "pid"))
     c_ideal = bench.row("cascade", "consistent", "pulse", "ideal")
     c_noisy = bench.row("cascade", "consistent", "pulse", "noisy")
-    s_ideal = bench.row("smc", "consistent", "pulse", "ideal")
-    s_noisy = bench.row("smc", "consistent", "pulse", "noisy")
+    s_ideal = bench.row("sliding", "consistent", "pulse", "ideal")
+    s_noisy = bench.row("sliding", "consistent", "pulse", "noisy")
     lqr_sine = bench.row("lqr", "consistent", "sine", "ideal")["max_abs_error_p2"]
     _require(lqr_sine > T["sine"], "the LQR without friction compensation misses the sine")
     cas_paper_os = bench.row("cascade", "paper", "pulse", "ideal")["overshoot"]
     _require(cas_paper_os > T["overshoot"], "the cascade overshoots on the paper preset")
-    pid_os = max(bench.row("pid", "consistent", "pulse", s)["overshoot"]
+    pid_os = max(bench.row("positional", "consistent", "pulse", s)["overshoot"]
                  for s in ("ideal", "noisy"))
-    _require(min(sens["cascade"], sens["smc"]) > T["fine_noisy"] > sens["pid"],
+    _require(min(sens["cascade"], sens["sliding"]) > T["fine_noisy"] > sens["positional"],
              "an under-estimated static friction strands the FF designs, not the PID")
     pc, pp = wb.ServoParams.consistent(), wb.ServoParams.paper()
     sine = wb.reference.sine().settings
     v_sine = sine["amplitude"] * sine["omega"]
     _require(v_sine < pc.Dv, "the sine's peak speed lies inside the zero band")
-    pid_paper = bench.row("pid", "paper", "pulse", "ideal")
+    pid_paper = bench.row("positional", "paper", "pulse", "ideal")
     # rings into the stops: touches one in a paper-preset run, or comes within 0.01 mm of
     # the stroke end (a run can stop 1e-10 m short of the stop sample by sample)
-    _require(any(bench.row("pid", "paper", r, s)["touches_stop"] or
-                 bench.row("pid", "paper", r, s)["peak_abs_y"] > pp.y_max - 1e-5
+    _require(any(bench.row("positional", "paper", r, s)["touches_stop"] or
+                 bench.row("positional", "paper", r, s)["peak_abs_y"] > pp.y_max - 1e-5
                  for r in ("pulse", "sine") for s in ("ideal", "noisy")),
              "the tuned PID rings into the stops on the paper preset")
     _require(min(rises) < rise_l, "the designs rise faster than the open-loop travel from rest")
@@ -498,7 +503,7 @@ def _findings(bench, tg, tg_paper, ms, limit, sens, rel, bound):
   sensor; the sliding mode within {s_ideal['max_abs_error_after'] * 1e3:.3f} /
   {s_noisy['max_abs_error_after'] * 1e3:.3f} mm. The cascade also meets the linear margin
   criterion (GM >= 6 dB, PM >= 45 deg; worst PM {ms['cascade'].worst_pm:.1f} deg); the sliding
-  mode's linearisation at rest has PM {ms['smc'].worst_pm:.1f} deg only, but it is the design that
+  mode's linearisation at rest has PM {ms['sliding'].worst_pm:.1f} deg only, but it is the design that
   **meets every absolute target on the paper preset too**, where the cascade overshoots by
   {cas_paper_os * 1e3:.1f} mm (its low Kd was tuned against the consistent preset's viscous
   friction, {pc.beta / pp.beta:.0f} times the paper's).
@@ -522,8 +527,8 @@ def _findings(bench, tg, tg_paper, ms, limit, sens, rel, bound):
   is what buys the sine for the cascade and the sliding mode.
 * **The friction feed-forward's weak point**: with the plant's static friction 20 % above the
   controller's value the cascade stops {sens['cascade'] * 1e3:.2f} mm and the sliding mode
-  {sens['smc'] * 1e3:.2f} mm from the target (worst edge), beyond the noisy target; the PID,
-  which has no friction model, keeps {sens['pid'] * 1e3:.3f} mm. An adaptive or stuck-only
+  {sens['sliding'] * 1e3:.2f} mm from the target (worst edge), beyond the noisy target; the PID,
+  which has no friction model, keeps {sens['positional'] * 1e3:.3f} mm. An adaptive or stuck-only
   friction correction would be the fix (not done here).
 * The paper's two controllers miss the targets for the reasons of ``figures/controllers``: the
   Table 4 PID creeps (Kp = {wb.IncrementalPID.table4().kp:g} V/m is far too low for the
@@ -533,9 +538,10 @@ def _findings(bench, tg, tg_paper, ms, limit, sens, rel, bound):
 
 # ----------------------------------------------------------------------------- build
 def build(fs) -> None:
-    bench = benchmark(CONTROLLERS, presets=PRESETS, seed=SEED, t_end=T_END, keep_runs=True)
-    tg = targets(bench, "consistent", pid="pid", baseline="pid4")
-    tg_paper = targets(bench, "paper", pid="pid", baseline="pid4")
+    make = controllers()
+    bench = benchmark(make, presets=PRESETS, seed=SEED, t_end=T_END, keep_runs=True)
+    tg = targets(bench, "consistent", pid="positional", baseline="pid")
+    tg_paper = targets(bench, "paper", pid="positional", baseline="pid")
     ms = _margin_rows("consistent")
     limit = _valve_limit(wb.ServoParams.consistent())
     sens = _friction_sensitivity()
@@ -572,8 +578,8 @@ def build(fs) -> None:
                                + _sine_table(bench, preset, sensor))
     fs.sections.append("## Controllers\n\n" + _md(
         ["key", "controller", "settings"],
-        [[n, LABELS[n], _settings_text(CONTROLLERS[n](wb.ServoParams.consistent(), "pulse"))]
-         for n in CONTROLLERS]))
+        [[n, _label(n), _settings_text(f(wb.ServoParams.consistent(), "pulse"))]
+         for n, f in make.items()]))
     _write_numbers(fs, bench, tg, tg_paper, ms, limit, sens, rel, bound)
 
 
@@ -608,7 +614,7 @@ def _write_numbers(fs, bench, tg, tg_paper, ms, limit, sens, rel, bound):
                            ["max_abs_error_after"] * 1e3
                            for n in BEST for s in ("ideal", "noisy")},
         sine_max_mm={n: bench.row(n, "consistent", "sine", "ideal")["max_abs_error_p2"] * 1e3
-                     for n in CONTROLLERS},
+                     for n in controllers()},
         iae_mm_s={n: bench.row(n, "consistent", "pulse", "ideal")["iae"] * 1e3
-                  for n in CONTROLLERS},
+                  for n in controllers()},
         fsfmax_plus20_after_1s_mm={n: v * 1e3 for n, v in sens.items()})

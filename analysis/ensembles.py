@@ -4,12 +4,12 @@ rig, and where in the gain plane the nonlinear loop behaves (``workbench.ensembl
 * **Monte-Carlo** over the rig's spread: the discharge coefficient C, the friction (Fsfmax, beta,
   and Fdf as a fraction of Fsfmax so that Fdf <= Fsfmax holds by construction), the moving mass
   and the supply pressure, uniform over :data:`RANGES`; the pulse (Section 5.1), 40 s. Every
-  controller of :data:`CONTROLLERS` runs the same draws (run i has the same parameters for
+  controller of :func:`controllers` runs the same draws (run i has the same parameters for
   every controller: the draws depend on the seed and the index only): the paper's two on
   :data:`N_DRAWS`, the designed four on the first :data:`N_DESIGN` of them (:func:`draws_for`).
-  The designed controllers are the design study's presets (``analysis/design.py``,
-  :mod:`workbench.design.presets`), designed once on the nominal consistent preset: they do
-  not know the drawn rig, which is the robustness question.
+  The controllers are the catalogue's ensembles study (``registry.study("ensembles")``),
+  each its entry's preset for the pulse designed once on the nominal consistent preset
+  (:class:`Nominal`): they do not know the drawn rig, which is the robustness question.
   Distributions of the IAE, of the worst edge's time to within 1 mm and of its time to stay
   within 0.05 mm, and the share of the draws that meet each design target of the design issue
   (:data:`TARGETS`, :func:`meets_targets`) with 95 % bootstrap intervals (:func:`bootstrap`)
@@ -20,8 +20,9 @@ rig, and where in the gain plane the nonlinear loop behaves (``workbench.ensembl
 * **Sensitivity**: one parameter at a time to the ends of its range (tornado), against the
   Spearman rank correlations of the Monte-Carlo.
 
-The controllers compared are :data:`CONTROLLERS`: add a line there to put another controller
-through every part of the study. ``fs.quick`` (the build's ``--quick``) runs a few draws of
+The controllers compared are :func:`controllers`: a catalogue entry
+(:func:`workbench.controllers.registry.register`) that names the study puts another controller
+through every part of it. ``fs.quick`` (the build's ``--quick``) runs a few draws of
 14 s and a small map, to check the build, not for results.
 """
 from __future__ import annotations
@@ -43,6 +44,7 @@ from workbench.ensemble import Cases, Grid, MonteCarlo, Outputs, Uniform
 from workbench.ensemble.outputs import band_label
 from workbench.design.benchmark import TARGETS as DESIGN_TARGETS
 from workbench.model.valve import U_MAX, U_MIN
+from workbench.controllers import registry
 from workbench.plotting import PALETTE
 
 from ._common import LOCATED_DIGITS, SIZES, plt, rounded
@@ -53,53 +55,48 @@ TITLE = ("Ensembles: the paper's and the designed controllers across the spread 
 P0 = wb.ServoParams.consistent()
 
 
-@functools.lru_cache(maxsize=None)
-def _prototype(name):
-    """The design study's preset `name`, designed on the nominal consistent preset (made once:
-    the designs solve for rest voltages, observers and LQR gains)."""
-    make = dict(pid=wb.PositionalPID.tuned, lqr=lambda: wb.design.lqr(P0),
-                cascade=lambda: wb.ForceCascade.tuned(params=P0),
-                smc=lambda: wb.SlidingMode.design(params=P0))
-    return make[name]()
-
-
-def positional_pid():
-    """The tuned positional PID (``PositionalPID.tuned()``)."""
-    return copy.copy(_prototype("pid"))
-
-
-def state_feedback():
-    """The PVA+I state feedback by LQR (``wb.design.lqr``), designed on the nominal
-    consistent preset."""
-    return copy.copy(_prototype("lqr"))
-
-
-def force_cascade():
-    """The tuned force cascade (``ForceCascade.tuned``), compensators from the nominal
-    consistent preset."""
-    return copy.copy(_prototype("cascade"))
-
-
-def sliding_mode():
-    """The sliding mode (``SlidingMode.design``), its model the nominal consistent preset."""
-    return copy.copy(_prototype("smc"))
-
-
-#: The controllers of the study: key -> (label, factory). One line adds one.
-CONTROLLERS = {
-    "pid4": ("incremental PID, Table 4", wb.IncrementalPID.table4),
-    "rbf5": ("RBF-tuned PID, Table 5", wb.RBFTunedPID.table5),
-    "pid": ("positional PID, tuned", positional_pid),
-    "lqr": ("PVA+I state feedback, LQR", state_feedback),
-    "cascade": ("force cascade, tuned", force_cascade),
-    "smc": ("sliding mode", sliding_mode),
-}
-#: The house palette as in the design study: the paper's controllers grey and orange, the
-#: designs blue, purple, vermillion, green.
-COLORS = dict(pid4=PALETTE[7], rbf5=PALETTE[1], pid=PALETTE[0], lqr=PALETTE[4],
-              cascade=PALETTE[3], smc=PALETTE[2])
 #: The paper's controllers (the rest are the designs).
-PAPER = ("pid4", "rbf5")
+PAPER = ("pid", "rbf")
+
+
+@functools.lru_cache(maxsize=None)
+def _prototype(item):
+    """Catalogue entry `item`'s controller for the pulse on the nominal consistent preset
+    (made once: the designs solve for rest voltages, observers and LQR gains)."""
+    return item.factory(P0, "pulse")
+
+
+class Nominal:
+    """The factory of the study's controller `name`: the catalogue entry's preset for the
+    pulse, designed on the nominal consistent preset (``entry.factory(P0, "pulse")``, made
+    once and copied for every run: the designs do not know the drawn rig)."""
+
+    def __init__(self, name: str):
+        self.name = name
+
+    def __call__(self):
+        return copy.copy(_prototype(registry.entry(self.name)))
+
+    def __reduce__(self):
+        return Nominal, (self.name,)
+
+    def __repr__(self):
+        return f"Nominal({self.name!r})"
+
+
+def controllers() -> dict:
+    """The controllers of the study, from the catalogue (``registry.study("ensembles")``, its
+    order): name -> a factory without arguments (:class:`Nominal`). One entry adds one."""
+    return {e.name: Nominal(e.name) for e in registry.study("ensembles")}
+
+
+def _label(key: str) -> str:
+    return registry.entry(key).label_in("ensembles")
+
+
+def _color(key: str):
+    return registry.entry(key).color
+
 
 T_END = 40.0
 #: Draws of the paper's controllers (the issue's 1000).
@@ -357,7 +354,7 @@ def halves(flags):
 def _run_all(cfg):
     times = {}
     mc = {}
-    for key, (_, factory) in CONTROLLERS.items():
+    for key, factory in controllers().items():
         t0 = time.perf_counter()
         n = draws_for(key, cfg["n"], cfg["n_design"])
         mc[key] = wb.run_ensemble(mc_spec(factory, n, cfg["t_end"])).frame
@@ -376,7 +373,7 @@ def _run_all(cfg):
               "valve_rise_s"] = math.nan
     times["valve_limit"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    spec = mc_spec(CONTROLLERS[PAPER[0]][1], cfg["n"], cfg["t_end"])
+    spec = mc_spec(Nominal(PAPER[0]), cfg["n"], cfg["t_end"])
     edges = reference_edges(spec)
     limits = rig_valve_limits(spec, edges)
     rel = {k: relative_columns(df, limits, edges) for k, df in mc.items()}
@@ -384,7 +381,7 @@ def _run_all(cfg):
     labels, cases = oat_cases()
     oat = {}
     t0 = time.perf_counter()
-    for key, (_, factory) in CONTROLLERS.items():
+    for key, factory in controllers().items():
         oat[key] = wb.run_ensemble(Cases(factory, cases, labels=labels, t_end=cfg["t_end"],
                                          outputs=OUTPUTS)).frame
     times["oat"] = time.perf_counter() - t0
@@ -430,7 +427,7 @@ def _never_note(ax, mc, column, what, top=False):
     for key, df in mc.items():
         never = float(np.mean(~np.isfinite(df[column].to_numpy(dtype=float))))
         if never > 0:
-            notes.append(f"{CONTROLLERS[key][0]}: {100 * never:.1f} %"
+            notes.append(f"{_label(key)}: {100 * never:.1f} %"
                          + (" (no curve)" if never == 1 else ""))
     if notes:
         ax.text(0.98, 0.96 if top else 0.04, f"draws never {what}:\n" + "\n".join(notes),
@@ -457,10 +454,10 @@ def _fig_mc(fs, mc, stats, lstat, cfg):
     gs = fig.add_gridspec(2, 3)
     axs = [fig.add_subplot(gs[0, i]) for i in range(3)]
     for key, df in mc.items():
-        label = f"{CONTROLLERS[key][0]} ({len(df)} draws)"
-        _ecdf(axs[0], df["iae_m_s"] * 1e3, COLORS[key], label)
-        _ecdf(axs[1], df["t_band_1mm_max_s"], COLORS[key], label)
-        _ecdf(axs[2], df[f"settling_{lab}_max_s"], COLORS[key], label)
+        label = f"{_label(key)} ({len(df)} draws)"
+        _ecdf(axs[0], df["iae_m_s"] * 1e3, _color(key), label)
+        _ecdf(axs[1], df["t_band_1mm_max_s"], _color(key), label)
+        _ecdf(axs[2], df[f"settling_{lab}_max_s"], _color(key), label)
     axs[0].set(xscale="log", xlabel=f"IAE over the {cfg['t_end']:g} s pulse [mm s]",
                ylabel="share of draws [-]", title="IAE (log scale)", ylim=(0, 1.02))
     axs[1].set(xscale="log", xlabel="worst edge's time to within 1 mm [s]",
@@ -486,11 +483,11 @@ def _fig_mc(fs, mc, stats, lstat, cfg):
         err = np.array([[100 * (st[n]["share"] - st[n]["lo"]) for n, _ in _BAR_GROUPS],
                         [100 * (st[n]["hi"] - st[n]["share"]) for n, _ in _BAR_GROUPS]])
         xj = x + (j - (len(mc) - 1) / 2) * w
-        ax.bar(xj, val, w, color=COLORS[key], yerr=err,
+        ax.bar(xj, val, w, color=_color(key), yerr=err,
                error_kw=dict(lw=0.8, capsize=1.5, ecolor="k"))
         for xx, v in zip(xj, val):
             if v == 0.0:                  # a bar of height 0 is a result, not missing data
-                ax.text(xx, 1.0, "0", color=COLORS[key], ha="center", va="bottom",
+                ax.text(xx, 1.0, "0", color=_color(key), ha="center", va="bottom",
                         fontsize="x-small", fontweight="bold")
     j = [n for n, _ in _BAR_GROUPS].index(TARGET_NAMES[1])
     ax.hlines(100 * lstat["share"], j - 0.45, j + 0.45, color="k", lw=2,
@@ -590,7 +587,7 @@ def _fig_tornado(fs, tor, rank):
                       fontsize="small")
         ax.axvline(0, color="k", lw=0.8)
         ax.set(xlabel="IAE change from nominal [%]",
-               title=f"{CONTROLLERS[key][0]}\n(nominal {tor[key][0]['nominal_iae_m_s'] * 1e3:.0f}"
+               title=f"{_label(key)}\n(nominal {tor[key][0]['nominal_iae_m_s'] * 1e3:.0f}"
                      " mm s)")
     fig.suptitle("IAE with each parameter alone at the ends of its range; in brackets, its "
                  "rank correlation with the IAE over the Monte-Carlo")
@@ -694,7 +691,7 @@ def _summary_table(stats):
         tg = st["targets"]
         al, ar = tg[TARGET_NAMES[-1]], tg[REL_NAMES[-1]]
         lines.append(
-            f"| {CONTROLLERS[key][0]} | {st['draws']} ({st['runs_ok']}) | "
+            f"| {_label(key)} | {st['draws']} ({st['runs_ok']}) | "
             f"{st['iae_median_m_s'] * 1e3:.1f} ({st['iae_median_lo_m_s'] * 1e3:.1f}-"
             f"{st['iae_median_hi_m_s'] * 1e3:.1f}) | {st['iae_p5_m_s'] * 1e3:.1f}-"
             f"{st['iae_p95_m_s'] * 1e3:.1f} | {_secs(st['t_1mm_median_s'])} | "
@@ -717,7 +714,7 @@ def _stability_table(stats):
             v = st["targets"][n]
             if key in PAPER and n not in (TARGET_NAMES[-1], REL_NAMES[-1]):
                 continue
-            lines.append(f"| {CONTROLLERS[key][0]} | {n} | {_pct(v['share'])} | "
+            lines.append(f"| {_label(key)} | {n} | {_pct(v['share'])} | "
                          f"{_pct(v['lo'])}-{_pct(v['hi'])} | {_pct(v['first_half'])} | "
                          f"{_pct(v['second_half'])} |")
     return lines
@@ -737,7 +734,7 @@ def _valve_table(stats):
              "|---|---|---|---|---|---|---|"]
     for key, st in stats.items():
         tg, v = st["targets"], st["valve"]
-        lines.append(f"| {CONTROLLERS[key][0]} | {_pct(tg[rise]['share'])} | "
+        lines.append(f"| {_label(key)} | {_pct(tg[rise]['share'])} | "
                      f"{_pct(v['share_valve_allows'])} | {_pct(v['rise_where_valve_allows'])} | "
                      f"{_pct(v['misses_valve_forces'])} | {_pct(tg[REL_NAMES[1]]['share'])} | "
                      f"{_pct(tg[REL_NAMES[0]]['share'])} |")
@@ -781,10 +778,10 @@ def _headline(stats, vstat, lstat, ratio_min, lim_ratio_min, cfg):
     a, r = bst[TARGET_NAMES[-1]], rst[REL_NAMES[-1]]
     return [
         f"**By the absolute targets** the design that meets all of them most often is the "
-        f"{CONTROLLERS[b_abs][0]} ({_pct(a['share'])} % of its draws, 95 % interval "
+        f"{_label(b_abs)} ({_pct(a['share'])} % of its draws, 95 % interval "
         f"{_pct(a['lo'])}-{_pct(a['hi'])} %); the target it misses most is \"{worst}\" "
         f"({_pct(bst[worst]['share'])} % meet it). **By the relative targets** (each draw "
-        f"against its own valve limit) it is the {CONTROLLERS[b_rel][0]} ({_pct(r['share'])} "
+        f"against its own valve limit) it is the {_label(b_rel)} ({_pct(r['share'])} "
         f"%, {_pct(r['lo'])}-{_pct(r['hi'])} %); its weakest relative target is \"{worst_rel}\""
         f" ({_pct(rst[worst_rel]['share'])} %).", "",
         ("**Most of the absolute rise target's misses are the valve's, not the controller's."
@@ -798,7 +795,7 @@ def _headline(stats, vstat, lstat, ratio_min, lim_ratio_min, cfg):
         f"controller can meet it. Of the designs' misses of \"{rise}\", "
         f"{_pct(min(forced.values()))}-{_pct(max(forced.values()))} % are on such draws; where "
         f"the valve allows it the designs meet it on {_pct(min(cond.values()))}-"
-        f"{_pct(max(cond.values()))} % of the draws (the best, the {CONTROLLERS[b_rise][0]}, on "
+        f"{_pct(max(cond.values()))} % of the draws (the best, the {_label(b_rise)}, on "
         f"{_pct(stats[b_rise]['targets'][rise]['share'])} % of all its draws). Over the "
         f"designs' edges and draws the least rise over its draw's limit is "
         f"{lim_ratio_min:.3f} (below 1: a run beat the bound; `wb.design.valve_limit` states "
@@ -910,15 +907,16 @@ def build(fs) -> None:
               "and the friction bound them: the linear boundary is about small motions at "
               "mid-stroke).",
               "", "Sensitivity: the parameters with the largest rank correlation with the IAE: "
-              + "; ".join(f"{CONTROLLERS[k][0]}: "
+              + "; ".join(f"{_label(k)}: "
                           + ", ".join(f"{c} ({rank[k][c]:+.2f})" for c in top[k])
                           for k in top) + "."]
     elapsed = time.perf_counter() - t0
     n_runs = sum(len(d) for d in mc.values()) + len(gmap.frame) + sum(len(d) for d in oat.values())
     n_valve = 2 * len(valve)
     fs.numbers["runs"] = n_runs
-    lines += ["", f"Controllers: {', '.join(v[0] for v in CONTROLLERS.values())} "
-              "(`analysis/ensembles.py`, `CONTROLLERS`: one line adds one). "
+    lines += ["", f"Controllers: {', '.join(_label(k) for k in mc)} "
+              "(the catalogue's, `workbench.controllers.registry.study(\"ensembles\")`: one "
+              "entry adds one). "
               f"{n_runs} runs of {cfg['t_end']:g} s and {n_valve} full-open travels of "
               f"{VALVE_T_END:g} s on the local engine (`{wb.ensemble.LOCAL}`)."]
     fs.sections.append("\n".join(lines))       # the tables stay in the files (README.md)

@@ -1,6 +1,7 @@
 """Robust positioning: every design on the rig a user has.
 
-Every design of :mod:`workbench.controllers.registry` that positions the slider (:data:`DESIGNS`:
+Every design of the controller catalogue (:mod:`workbench.controllers.registry`) that
+positions the slider (:func:`designs`: the entries of its robust study, today
 the paper's incremental PID, Table 4, and RBF-tuned PID, Table 5; the tuned positional PID,
 the LQR state feedback, the force cascade and the sliding mode; the ADRC, the adaptive cascade
 and the adaptive sliding mode), each made by the registry's preset on the nominal consistent
@@ -47,9 +48,9 @@ from workbench.linear.loop import gm_cell
 
 from . import _robust_figs as figs
 from ._common import md_table, require
-from .ensembles import COLORS as ENS_COLORS, CONTROLLERS as ENS_CONTROLLERS, meets_targets
+from .ensembles import meets_targets
 
-__all__ = ["TITLE", "DESIGNS", "GOALS", "build", "run_all", "write", "headline", "tables",
+__all__ = ["TITLE", "designs", "linestyle", "GOALS", "build", "run_all", "write", "headline", "tables",
            "readme_numbers", "failure_drivers", "spread_spec", "label", "color", "pulse_columns", "step_columns", "small_step",
            "share_interval", "judge", "QUICK"]
 
@@ -57,16 +58,17 @@ TITLE = ("Robust positioning: every design across the spread, the model options,
          "the sine and the rig's sensors")
 
 P0 = wb.ServoParams.consistent()
-#: The designs, by their registry names (workbench.controllers.registry.NAMES).
-DESIGNS = ("pid", "rbf", "positional", "lqr", "cascade", "sliding", "adrc", "cascade-adaptive",
-           "sliding-adaptive")
+
+
+def designs() -> tuple:
+    """The designs, by their catalogue names: ``registry.study("robust")``, its order."""
+    return tuple(e.name for e in registry.study("robust"))
+
+
 #: The registry preset a design runs the sine with (the paper tunes its RBF PID per reference).
 SINE_PRESET = {"rbf": "rbf-table6"}
 #: The paper's designs (the rest are designed here).
 PAPER = ("pid", "rbf")
-#: The existing analysis studies' keys of the designs they share (their labels and colours).
-_ENS_KEY = dict(pid="pid4", rbf="rbf5", positional="pid", lqr="lqr", cascade="cascade",
-                sliding="smc")
 ENGINE = "threads"
 SEED = 20251
 N_DRAWS = 1000
@@ -95,16 +97,19 @@ N_WORST = 3
 
 
 def label(name: str) -> str:
-    """The design's label: the analysis studies' for the designs they share, else the
-    registry's description."""
-    return ENS_CONTROLLERS[_ENS_KEY[name]][0] if name in _ENS_KEY else registry.describe(name)
+    """The design's label (its catalogue entry's, :meth:`~workbench.controllers.registry.Entry.label_in`)."""
+    return registry.entry(name).label_in("robust")
 
 
 def color(name: str) -> str:
-    """The design's colour: the analysis studies' (house palette); the adaptive variants take
-    their base design's colour (drawn dashed or hatched), the ADRC the sky blue."""
-    base = name.replace("-adaptive", "")
-    return ENS_COLORS[_ENS_KEY[base]] if base in _ENS_KEY else wb.plotting.PALETTE[5]
+    """The design's colour (its catalogue entry's: the house palette; the adaptive variants
+    take their base design's colour, drawn dashed or hatched)."""
+    return registry.entry(name).color
+
+
+def linestyle(name: str) -> str:
+    """The design's line style (its catalogue entry's; solid unless it says otherwise)."""
+    return registry.entry(name).style.get("ls", "-")
 
 
 # ------------------------------------------------------------------------------ per run
@@ -418,7 +423,7 @@ def tables(judged: dict) -> dict:
 
 # ------------------------------------------------------------------------------ build
 def _cfg(fs, cfg):
-    out = dict(n=N_DRAWS, t_end=T_END, designs=DESIGNS, options=tuple(robust.OPTIONS),
+    out = dict(n=N_DRAWS, t_end=T_END, designs=designs(), options=tuple(robust.OPTIONS),
                steps=STEP_SIZES, starts=STEP_STARTS, n_sensor=N_SENSOR)
     if fs.quick:
         out.update(QUICK)

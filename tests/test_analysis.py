@@ -281,7 +281,7 @@ def test_design_relative_verdict_is_relative_targets_of_a_direct_simulate():
     from analysis import design as D
     from workbench.design.targets import sine_target
     t_end = 26.0                       # 3 pulse edges; the sine's second period ends at 8 pi
-    ctrl = {n: D.CONTROLLERS[n] for n in ("pid4", "cascade")}
+    ctrl = {n: D.controllers()[n] for n in ("pid", "cascade")}
     b = D.benchmark(ctrl, presets=("consistent",), t_end=t_end, keep_runs=True)
     tg = D.targets(b, "consistent")
     rel = D.relative_targets_rows(b, "consistent")
@@ -310,10 +310,10 @@ def test_design_relative_verdict_is_relative_targets_of_a_direct_simulate():
                   and all(x["sine_ok"] for x in sines) and stops)
         assert relative[n] == direct
     assert relative["cascade"] and absolute["cascade"]
-    assert not relative["pid4"] and not absolute["pid4"]
+    assert not relative["pid"] and not absolute["pid"]
     # an edge of the Table 4 PID never rises 90 %: its worst ratio is inf, not the largest
     # of the other edges' (a regression: max() over a NaN kept whichever came first)
-    assert rows["rel_rise"]["pid4"][0] == math.inf
+    assert rows["rel_rise"]["pid"][0] == math.inf
 
 
 def test_ensembles_relative_columns_are_the_librarys_relative_targets_of_each_run():
@@ -327,8 +327,8 @@ def test_ensembles_relative_columns_are_the_librarys_relative_targets_of_each_ru
     from workbench.design.targets import ensemble_columns
     from workbench.ensemble import MonteCarlo, Outputs
     import workbench as wb
-    base = E.mc_spec(E.force_cascade, 4, 14.0)
-    spec = MonteCarlo(E.force_cascade, base.draws, n=4, seed=E.SEED, t_end=14.0,
+    base = E.mc_spec(E.Nominal("cascade"), 4, 14.0)
+    spec = MonteCarlo(E.Nominal("cascade"), base.draws, n=4, seed=E.SEED, t_end=14.0,
                       outputs=Outputs(bands=E.OUTPUTS.bands, per_edge=True,
                                       extra=ensemble_columns))
     df = wb.run_ensemble(spec).frame

@@ -48,12 +48,12 @@ def test_bootstrap_and_halves():
 
 def test_every_controller_runs_the_same_draws():
     a = ens.mc_spec(wb.IncrementalPID.table4, 6, t_end=1.0)
-    b = ens.mc_spec(ens.sliding_mode, 3, t_end=1.0)
+    b = ens.mc_spec(ens.Nominal("sliding"), 3, t_end=1.0)
     assert [b.inputs(i) for i in range(3)] == [a.inputs(i) for i in range(3)]
     assert set(a.inputs(0)) >= set(ens.RANGES)
-    assert ens.draws_for("pid4") == ens.N_DRAWS == 1000
-    assert ens.draws_for("smc") == ens.N_DESIGN
-    assert ens.draws_for("smc", 8, 4) == 4 and ens.draws_for("pid4", 8, 4) == 8
+    assert ens.draws_for("pid") == ens.N_DRAWS == 1000
+    assert ens.draws_for("sliding") == ens.N_DESIGN
+    assert ens.draws_for("sliding", 8, 4) == 4 and ens.draws_for("pid", 8, 4) == 8
 
 
 @pytest.mark.slow
@@ -71,11 +71,11 @@ def test_the_quick_build_lists_what_it_writes_warns_nothing_and_is_deterministic
         files = {p.name for p in fs.dir.iterdir()}
         assert {f["file"].split("/")[-1] for f in s["figures"]} == {
             "mc_distributions.png", "gain_map.png", "tornado.png"}
-        assert {f"mc_{k}.csv" for k in ens.CONTROLLERS} <= files
-        assert set(s["numbers"]["share_all_targets"]) == set(ens.CONTROLLERS)
+        assert {f"mc_{k}.csv" for k in ens.controllers()} <= files
+        assert set(s["numbers"]["share_all_targets"]) == set(ens.controllers())
         outs.append({p.name: p.read_bytes() for p in fs.dir.iterdir()})
     assert outs[0] == outs[1]
     text = outs[0]["README.md"].decode()
     assert "the designed ones the first 4 of the same draws (a quick build" in text
     targets = pd.read_csv(tmp_path / "0" / "ensembles" / "targets.csv")
-    assert set(targets["controller"]) == set(ens.CONTROLLERS)
+    assert set(targets["controller"]) == set(ens.controllers())
