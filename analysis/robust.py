@@ -50,9 +50,9 @@ from . import _robust_figs as figs
 from ._common import md_table, require
 from .ensembles import meets_targets
 
-__all__ = ["TITLE", "designs", "linestyle", "GOALS", "build", "run_all", "write", "headline", "tables",
-           "readme_numbers", "failure_drivers", "spread_spec", "label", "color", "pulse_columns", "step_columns", "small_step",
-           "share_interval", "judge", "QUICK"]
+__all__ = ["TITLE", "designs", "GOALS", "build", "run_all", "write", "headline", "tables",
+           "readme_numbers", "failure_drivers", "spread_spec", "label", "color", "linestyle",
+           "pulse_columns", "step_columns", "small_step", "share_interval", "judge", "QUICK"]
 
 TITLE = ("Robust positioning: every design across the spread, the model options, small steps, "
          "the sine and the rig's sensors")
@@ -97,7 +97,7 @@ N_WORST = 3
 
 
 def label(name: str) -> str:
-    """The design's label (its catalogue entry's, :meth:`~workbench.controllers.registry.Entry.label_in`)."""
+    """The design's label (its catalogue entry's, ``Entry.label_in("robust")``)."""
     return registry.entry(name).label_in("robust")
 
 
