@@ -471,19 +471,10 @@ def _require(cond, text):
     require("model study", cond, text)
 
 
-def build(fs) -> None:
-    p = wb.ServoParams.consistent()
-    runs = _runs(p)
-    rows = _run_rows(runs)
-    _fig_pid(fs, runs, rows)
-    _fig_cascade(fs, runs, rows)
-    lins = _linear(p)
-    _fig_poles(fs, lins, p)
-    omega = _fig_bode(fs, lins)
-    fric = _fig_friction(fs, p)
-    cmp, fin = _fig_centre(fs, p)
-    rep = _replays(p)
-
+def _named_modes(p, lins, fric, fin):
+    """The modes the prose names (the spool pair, the line pairs, the thermal poles, the
+    bristle pair and each model's pneumatic pair); checked with the friction curves and the
+    valve centre's steps."""
     spool = next(m for m in lins["spool"]["modes"] if m.kind == "spool")
     lines_ = [m for m in lins["lines"]["modes"] if m.kind == "line"]
     thermal = [m for m in lins["wall"]["modes"] if m.kind == "thermal"]
@@ -495,6 +486,13 @@ def build(fs) -> None:
     _require(fric["lugre_vs_stribeck"] < 1e-6, "LuGre's steady state is the Stribeck curve")
     _require(fin["paper"][-0.005][0] > 0 > fin["continuous"][-0.005][0],
              "the -5 mm step runs the wrong way on the paper's centre only")
+    return spool, lines_, thermal, bristle, pneu
+
+
+def _moves(rows, rep):
+    """What the extensions move against the base: the cascade's worst and the models it stays
+    on, the PID's IAE and the rig metric (with the preset and with the truth), each with the
+    extension that moves it most."""
     b = rows["base"]
     worst = max(EXTENSIONS, key=lambda k: rows[k]["cas_worst"])
     stays = [k for k in EXTENSIONS if rows[k]["cas_stays"]]
@@ -505,8 +503,21 @@ def build(fs) -> None:
     tr_moves = {k: rep[k]["truth"]["mean_abs"] - rb["truth"]["mean_abs"] for k in EXTENSIONS}
     biggest_rep = max(rep_moves, key=lambda k: abs(rep_moves[k]))
     biggest_tr = max(tr_moves, key=lambda k: abs(tr_moves[k]))
+    return dict(worst=worst, stays=stays, pid_moves=pid_moves, biggest_pid=biggest_pid,
+                rep_moves=rep_moves, tr_moves=tr_moves, biggest_rep=biggest_rep,
+                biggest_tr=biggest_tr)
 
-    fs.sections.append(f"""## Findings (numbers from this build)
+
+def _findings(p, rows, rep, fric, cmp, fin, modes, mv):
+    """The findings section: every claim with its number from this build."""
+    spool, lines_, thermal, bristle, pneu = modes
+    worst, stays, pid_moves, biggest_pid = (mv["worst"], mv["stays"], mv["pid_moves"],
+                                            mv["biggest_pid"])
+    rep_moves, tr_moves, biggest_rep, biggest_tr = (mv["rep_moves"], mv["tr_moves"],
+                                                    mv["biggest_rep"], mv["biggest_tr"])
+    b = rows["base"]
+    rb = rep["base"]
+    return f"""## Findings (numbers from this build)
 
 * **The Table 4 PID barely notices the extensions.** Its {T_END:g} s pulse run creeps on every model
   (it ends {-b['pid_end'][-1] * 1e3:.1f} mm short on the base model); the IAE moves by at most
@@ -558,7 +569,12 @@ def build(fs) -> None:
   every extension's difference is its structural error on that record (largest:
   {LABELS[biggest_tr]}, {tr_moves[biggest_tr] * 1e3:+.3f} mm): a calibration on a real rig
   record would have to tell these apart.
-""")
+"""
+
+
+def _tables(fs, p, runs, rows, lins, rep):
+    """The sections of the pulse runs (with the substeps checked), the modes and the rig
+    metric."""
     base_pid = runs["base"]["pid"]
     pid_nsub = sorted({int(r["pid"].meta["nsub"]) for r in runs.values()})
     cas_nsub = {k: int(r["cascade"].meta["nsub"]) for k, r in runs.items()}
@@ -587,6 +603,11 @@ def build(fs) -> None:
         "`EXAMPLE_TRUTH` applied to it (the record's own parameters).\n\n"
         + _replay_table(rep))
 
+
+def _files_and_numbers(fs, rows, lins, omega, fric, rep, cmp, fin, modes, mv):
+    """The runs, modes and replay JSON, the Bode magnitude and friction CSVs, and the set's
+    numbers."""
+    spool, lines_, thermal, _, pneu = modes
     fs.json("runs", {k: dict(pid_iae_m_s=r["pid_iae"], pid_end_error_m=r["pid_end"],
                              cascade_iae_m_s=r["cas_iae"], cascade_worst_after_1s_m=r["cas_worst"],
                              cascade_stays_005mm=r["cas_stays"], cascade_end_error_m=r["cas_end"],
@@ -603,9 +624,9 @@ def build(fs) -> None:
            header="static friction at constant speed from each model's right-hand side")
     fs.numbers = dict(
         rig_metric_mm={k: r["preset"]["mean_abs"] * 1e3 for k, r in rep.items()},
-        rig_metric_change_mm={k: v * 1e3 for k, v in rep_moves.items()},
+        rig_metric_change_mm={k: v * 1e3 for k, v in mv["rep_moves"].items()},
         rig_metric_truth_mm={k: r["truth"]["mean_abs"] * 1e3 for k, r in rep.items()},
-        pid_iae_change_pct=pid_moves,
+        pid_iae_change_pct=mv["pid_moves"],
         cascade_worst_after_1s_mm={k: r["cas_worst"] * 1e3 for k, r in rows.items()},
         spool_pair_hz=spool.omega_n / (2 * math.pi),
         line_pairs_rad_s=[m.omega_n for m in lines_],
@@ -613,6 +634,26 @@ def build(fs) -> None:
         pneumatic_rad_s={k: m.omega_n for k, m in pneu.items() if m is not None},
         wrong_way_band_mV=cmp.band_width("paper") * 1e3,
         minus5mm_step_end_mm={k: v[-0.005][0] * 1e3 for k, v in fin.items()})
+
+
+def build(fs) -> None:
+    p = wb.ServoParams.consistent()
+    runs = _runs(p)
+    rows = _run_rows(runs)
+    _fig_pid(fs, runs, rows)
+    _fig_cascade(fs, runs, rows)
+    lins = _linear(p)
+    _fig_poles(fs, lins, p)
+    omega = _fig_bode(fs, lins)
+    fric = _fig_friction(fs, p)
+    cmp, fin = _fig_centre(fs, p)
+    rep = _replays(p)
+
+    modes = _named_modes(p, lins, fric, fin)
+    mv = _moves(rows, rep)
+    fs.sections.append(_findings(p, rows, rep, fric, cmp, fin, modes, mv))
+    _tables(fs, p, runs, rows, lins, rep)
+    _files_and_numbers(fs, rows, lins, omega, fric, rep, cmp, fin, modes, mv)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import inspect
 import math
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -96,12 +97,11 @@ def _require(cond, text):
     require("validation", cond, text)
 
 
-def build(fs) -> None:
-    data = ident.load_example()
-    preset = wb.ServoParams.consistent()
-    truth = preset.replace(**ident.EXAMPLE_TRUTH)
-
-    # ---------------------------------------------------------------- calibrations
+# ----------------------------------------------------------------------------- build
+def _calibrations(data, preset, truth):
+    """The bisections (dichotomous and signed), the least-squares fit and the replays of the
+    preset, the bisection's C started mid-stroke, the truth and the open loop, with their
+    metrics."""
     bis = ident.bisect(data, "C", BRACKET, tol=TOL, method="dichotomous")
     sgn = ident.bisect(data, "C", BRACKET, tol=TOL, method="signed")
     fit = ident.fit_parameters(data, FIT_NAMES)
@@ -113,10 +113,16 @@ def build(fs) -> None:
     m_truth = ident.compare(data, sim_truth)
     sim_open = ident.replay_open_loop(data, bis.params)
     m_open = ident.compare(data, sim_open)
+    return SimpleNamespace(bis=bis, sgn=sgn, fit=fit, sim_preset=sim_preset, m_preset=m_preset,
+                           sim_mid=sim_mid, m_mid=m_mid, m_truth=m_truth, m_open=m_open)
 
-    # ---------------------------------------------------------------- Figs. 17-18 analogue
+
+def _fig_replays(fs, data, preset, cal):
+    """position_voltage.png (the Figs. 17-18 analogue) and error.png (the error over time)."""
+    bis, fit = cal.bis, cal.fit
+    # ---- Figs. 17-18 analogue
     axs = ident.plot_comparison(
-        data, {f"simulated, preset C = {preset.C:.4g}": sim_preset,
+        data, {f"simulated, preset C = {preset.C:.4g}": cal.sim_preset,
                f"simulated, bisection C = {bis.value:.4f}": bis.sim},
         error=False, colors=(GREY, ORANGE))
     axs[0].set_title("Synthetic rig record against the closed-loop replay (Table 4 PID, "
@@ -125,12 +131,12 @@ def build(fs) -> None:
             "Measured against simulated position and valve voltage, before and after the "
             "bisection (like Figs. 17-18)")
 
-    # ---------------------------------------------------------------- error over time
+    # ---- error over time
     fig, axs = plt.subplots(2, 1, sharex=True, figsize=SIZES["tall"])
     ident.plot_errors(axs[0], data,
-                      {f"preset C = {preset.C:.4g}": sim_preset,
+                      {f"preset C = {preset.C:.4g}": cal.sim_preset,
                        f"C = {bis.value:.4f}, started mid-stroke (the paper's simulation)":
-                       sim_mid}, [m_preset, m_mid], (GREY, PURPLE))
+                       cal.sim_mid}, [cal.m_preset, cal.m_mid], (GREY, PURPLE))
     axs[0].set_xlabel("")
     axs[0].set_title("Error over time; shaded: the stable part (from the first reference edge)")
     ident.plot_errors(axs[1], data, {f"bisection C = {bis.value:.4f}": bis.sim,
@@ -139,7 +145,10 @@ def build(fs) -> None:
     fs.save(fig, "error",
             "Position error over time: preset and mid-stroke start (top), calibrated (bottom)")
 
-    # ---------------------------------------------------------------- metric against C
+
+def _metric_against_c(fs, data, preset, bis, sgn):
+    """The metric on a grid of C and the bisection's evaluations (metric_vs_C and
+    bisection_history CSVs written), and bisection.png."""
     grid = np.round(np.linspace(0.3, 1.0, 29), 4)
     gm, gl = [], []
     for c in grid:
@@ -164,7 +173,11 @@ def build(fs) -> None:
 
     _fig_bisection(fs, grid, gm, fine, fm, bis, sgn)
 
-    # ---------------------------------------------------------------- least squares, seeds
+
+def _seed_fits(fs, truth, fit, bis):
+    """The least-squares fit and the bisection over the extra noise seeds (the shipped record
+    first) and on a noise-free record of the truth; least_squares_seeds.csv written. Returns
+    the rows, their columns and the noise-free fit."""
     rows = [dict(seed=ident.EXAMPLE_SETTINGS["seed"], **{f"{n}": fit.values[n] for n in FIT_NAMES},
                  **{f"{n}_std": fit.std[n] for n in FIT_NAMES},
                  **{f"{n}_std_ar1": fit.std_ar1[n] for n in FIT_NAMES},
@@ -194,6 +207,11 @@ def build(fs) -> None:
                   "one synthetic record per noise seed\n(first row: the shipped example); "
                   f"truth {ident.EXAMPLE_TRUTH}; std: Jacobian, std_ar1: inflated for lag-1 "
                   "autocorrelation")
+    return rows, cols, fit_clean
+
+
+def _fig_least_squares(fs, preset, cols):
+    """least_squares.png: the estimates per seed against the truth, with std_ar1 as written."""
     fig, axs = plt.subplots(1, 3, figsize=SIZES["wide"])
     for ax, n in zip(axs, FIT_NAMES):
         tv = ident.EXAMPLE_TRUTH[n]
@@ -217,12 +235,18 @@ def build(fs) -> None:
     fs.save(fig, "least_squares", "Least-squares estimates over noise seeds against the truth, "
                                   "with the reported (AR(1)-inflated) uncertainty")
 
-    # ---------------------------------------------------------------- numbers
-    def met(m):
-        return dict(stable_mean_abs_mm=m.stable.mean_abs * 1e3, stable_pct=m.stable.pct,
-                    stable_rms_mm=m.stable.rms * 1e3, stable_max_mm=m.stable.max_abs * 1e3,
-                    whole_mean_abs_mm=m.whole.mean_abs * 1e3, whole_pct=m.whole.pct,
-                    u_rms_V=m.u_rms)
+
+def _metric_numbers(m):
+    """One comparison's metric as written to validation.json [mm, %, V]."""
+    return dict(stable_mean_abs_mm=m.stable.mean_abs * 1e3, stable_pct=m.stable.pct,
+                stable_rms_mm=m.stable.rms * 1e3, stable_max_mm=m.stable.max_abs * 1e3,
+                whole_mean_abs_mm=m.whole.mean_abs * 1e3, whole_pct=m.whole.pct,
+                u_rms_V=m.u_rms)
+
+
+def _numbers(fs, cal, cols, fit_clean):
+    """validation.json and the set's numbers written; returns the spread over the seeds."""
+    bis, sgn, fit = cal.bis, cal.sgn, cal.fit
     spread = {n: dict(mean_error_pct=float(np.mean(_pct(np.array(cols[n]),
                                                         ident.EXAMPLE_TRUTH[n]))),
                       max_abs_error_pct=float(np.max(np.abs(_pct(np.array(cols[n]),
@@ -249,9 +273,10 @@ def build(fs) -> None:
                                           error_pct=_pct(fit_clean.values[n],
                                                          ident.EXAMPLE_TRUTH[n]))
                                   for n in FIT_NAMES},
-        metric=dict(preset=met(m_preset), bisection=met(bis.metric),
-                    least_squares=met(fit.metric), truth=met(m_truth),
-                    bisection_mid_stroke_start=met(m_mid), bisection_open_loop=met(m_open)),
+        metric={k: _metric_numbers(m) for k, m in (
+            ("preset", cal.m_preset), ("bisection", bis.metric), ("least_squares", fit.metric),
+            ("truth", cal.m_truth), ("bisection_mid_stroke_start", cal.m_mid),
+            ("bisection_open_loop", cal.m_open))},
         paper=dict(mean_abs_m=ident.PAPER_MEAN_ERROR, pct=ident.PAPER_PCT, C=ident.PAPER_C))
     fs.json("validation", numbers)
     fs.numbers.update(
@@ -259,10 +284,17 @@ def build(fs) -> None:
         C_signed=round(sgn.value, 5),
         C_least_squares=round(fit.values["C"], 5), mass_least_squares=round(fit.values["mass"], 4),
         Fdf_least_squares=round(fit.values["Fdf"], 3),
-        stable_pct_preset=round(m_preset.stable.pct, 3),
+        stable_pct_preset=round(cal.m_preset.stable.pct, 3),
         stable_pct_bisection=round(bis.metric.stable.pct, 4),
-        stable_pct_mid_stroke_start=round(m_mid.stable.pct, 3))
+        stable_pct_mid_stroke_start=round(cal.m_mid.stable.pct, 3))
+    return spread
 
+
+def _prose(fs, data, preset, cal, rows, cols, fit_clean, spread):
+    """The claims checked (the subset fit run for them) and the set's text: the calibration
+    table, the metrics and the reading of the least-squares spread."""
+    bis, fit = cal.bis, cal.fit
+    m_preset, m_mid, m_truth = cal.m_preset, cal.m_mid, cal.m_truth
     lsq_rows = "\n".join(
         f"| {n} | {ident.EXAMPLE_TRUTH[n]:g} | {getattr(preset, n):g} | "
         + (f"{bis.value:.5f} | " if n == "C" else "- | ")
@@ -330,6 +362,19 @@ def build(fs) -> None:
            f"The bisection's results span {min(cols['C_bisection']):.5f} to "
            f"{max(cols['C_bisection']):.5f}, ")
         + f"within tol / 2 = {sci(TOL / 2)} of the truth as the method promises.")
+
+
+def build(fs) -> None:
+    data = ident.load_example()
+    preset = wb.ServoParams.consistent()
+    truth = preset.replace(**ident.EXAMPLE_TRUTH)
+    cal = _calibrations(data, preset, truth)
+    _fig_replays(fs, data, preset, cal)
+    _metric_against_c(fs, data, preset, cal.bis, cal.sgn)
+    rows, cols, fit_clean = _seed_fits(fs, truth, cal.fit, cal.bis)
+    _fig_least_squares(fs, preset, cols)
+    spread = _numbers(fs, cal, cols, fit_clean)
+    _prose(fs, data, preset, cal, rows, cols, fit_clean, spread)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -17,13 +17,10 @@ MAX_BODY_LINES = 120
 #: Generated modules (written by workbench.codegen, not edited by hand).
 GENERATED = {"workbench/_generated.py"}
 
-#: Functions still over the limit: "path:name" -> why. The two study builds are split in
-#: another branch (the thin studies of issue 23), which rewrites them; drop these entries when
-#: it is merged.
-ALLOWED = {
-    "analysis/validation.py:build": "split in the branch that rewrites the study (issue 23)",
-    "analysis/model.py:build": "split in the branch that rewrites the study (issue 23)",
-}
+#: Functions still over the limit: "path:name" -> why. Empty: the two study builds that were
+#: (analysis/validation.py and analysis/model.py) are split into named steps. An entry added
+#: here must name a function that is still long (the test below).
+ALLOWED: dict[str, str] = {}
 
 
 def body_lines(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
@@ -60,10 +57,22 @@ def test_no_function_is_over_the_limit():
 
 
 def test_the_allowed_long_functions_are_still_long():
-    """ALLOWED does not go stale: each entry names a function that is still over the limit."""
+    """ALLOWED does not go stale: each entry, if any, names a function that still exists and
+    is still over the limit."""
     lengths = {name: n for name, _, n in functions()}
-    stale = [name for name in ALLOWED if lengths.get(name, 0) <= MAX_BODY_LINES]
+    missing = [name for name in ALLOWED if name not in lengths]
+    stale = [name for name in ALLOWED if name in lengths and lengths[name] <= MAX_BODY_LINES]
+    assert missing == [], f"no such function, drop from ALLOWED: {missing}"
     assert stale == [], f"no longer over the limit, drop from ALLOWED: {stale}"
+
+
+def test_the_split_study_builds_stay_short():
+    """The two study builds once allowed over the limit are split into named steps of at most
+    about 100 lines."""
+    lengths = {name: n for name, _, n in functions()}
+    for path in ("analysis/validation.py", "analysis/model.py"):
+        mine = {name: n for name, n in lengths.items() if name.startswith(path + ":")}
+        assert max(mine.values()) <= 100, mine
 
 
 def test_body_lines_leaves_out_the_signature_and_the_docstring():
