@@ -293,8 +293,12 @@ def _fig_pulse(fs, bench, preset):
             "command, chamber pressures, one row per controller", svg=False)
 
 
+def _sample(res, t: float) -> int:
+    """The index of run `res`'s sample at time `t` [s] (its sample time ``res.Ts``)."""
+    return int(round(t / res.Ts))
+
+
 def _fig_edge(fs, bench, preset):
-    k0, k1 = int(round((ZOOM_EDGE - 0.2) / 1e-3)), int(round((ZOOM_EDGE + 2.5) / 1e-3))
     p = wb.ServoParams.preset(preset)
     area = p.A
     # the 22 s edge goes from -90 to +90 mm: the relative set's band holds from max(1 s, the
@@ -309,6 +313,7 @@ def _fig_edge(fs, bench, preset):
         c = _color(n)
         for sensor, ls in (("ideal", "-"), ("noisy", ":")):
             res = bench.runs[(n, preset, "pulse", sensor)]
+            k0, k1 = _sample(res, ZOOM_EDGE - 0.2), _sample(res, ZOOM_EDGE + 2.5)
             t = res.t[k0:k1] - ZOOM_EDGE
             e = np.abs(res.e[k0:k1]) * 1e3
             errs.append(e)
@@ -379,10 +384,10 @@ def _fig_limit(fs, bench, open_loop):
     fig, ax = plt.subplots(figsize=SIZES["single"])
     ax.plot(open_loop.t, open_loop.y * 1e3, "k", lw=2, label=f"full valve ({U_MAX:g} V) from "
             "rest at -90 mm, open loop")
-    k0 = int(round(ZOOM_EDGE / 1e-3))
     for n in designed():
         res = bench.runs[(n, "consistent", "pulse", "ideal")]
-        ax.plot(res.t[k0:k0 + 1000] - ZOOM_EDGE, res.y[k0:k0 + 1000] * 1e3, color=_color(n),
+        k0, k1 = _sample(res, ZOOM_EDGE), _sample(res, ZOOM_EDGE + 1.0)
+        ax.plot(res.t[k0:k1] - ZOOM_EDGE, res.y[k0:k1] * 1e3, color=_color(n),
                 lw=1, label=f"{_label(n)}, edge at {ZOOM_EDGE:g} s")
     ax.set_xlabel("time after the edge [s]")
     ax.set_ylabel("position y [mm]")

@@ -17,6 +17,8 @@ with a real sensor (issue 6).
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 import workbench as wb
@@ -27,7 +29,7 @@ from workbench.model.plant import MODE_NAMES
 
 from workbench import plotting
 
-from ._common import SIZES, md_table as _md_table, plt
+from ._common import SIZES, md_table as _md_table, plt, require
 
 TITLE = "Velocity estimation, zero band, friction identification and the measured closed loop"
 
@@ -45,13 +47,8 @@ COLORS = dict(kf="C0", rts="C1", bd="C7", bw="C2", bw0="C3", true="k")
 VELOCITY_WINDOWS = ((1.95, 2.30), (4.0, 4.15))
 #: Legend names of the closed-loop variants.
 FEEDS = {"measured": "measured position fed back", "kf": "KF-filtered position fed back"}
-
-
-def _claim(holds: bool, claim: str) -> None:
-    """Raise when a finding the study states in prose no longer holds for its own results."""
-    if not holds:
-        raise RuntimeError(f"estimation study: the stated finding no longer holds: {claim}; "
-                           f"rewrite the prose")
+#: The study's check of a finding its prose states (:func:`analysis._common.require`).
+_claim = functools.partial(require, "estimation study")
 
 
 def _stick_dwells(mode, k0, k1) -> np.ndarray:
