@@ -112,6 +112,10 @@ def pieces(out_dir: str) -> dict:
         out[f"place_{name}"] = repr(wb.design.place([-60 + 110j, -60 - 110j, -50, -30],
                                                     p).gains)
     out["kalman"] = repr(kalman_gain(1e-3, 2.0, 5.3e-6))
+    # the ESO's gains (a LAPACK solve) feed the ADRC's and the adaptive cascade's runs
+    for name in ("adrc", "cascade-adaptive"):
+        c = wb.controllers.registry.make(name, params=pc)
+        out[f"pack_{name}"] = _digest(*c.pack(0.0, 1e-3))
     # the design study's chaotic run: the LQR designed on the consistent preset, paper plant
     lqr = wb.StateFeedback(*wb.design.lqr().gains, params=pp)
     res = wb.simulate(wb.Plant(pp), lqr, wb.reference.pulse(), 14.0)

@@ -49,9 +49,14 @@ def test_eso_gains_give_the_triple_pole_for_every_bandwidth():
         L = eso_gains(1e-3, wo)
         Phi = np.array([[1, 1e-3, 5e-7], [0, 1, 1e-3], [0, 0, 1]])
         M = (np.eye(3) - np.outer(L, [1.0, 0.0, 0.0])) @ Phi
-        # the characteristic polynomial is (z - exp(-wo Ts))^3 to rounding
+        # the characteristic polynomial is (z - exp(-wo Ts))^3 to the gains' rounding: 8
+        # significant digits (workbench._precision, the same gains on every BLAS kernel) move
+        # its coefficients by up to 1e-8; the triple pole itself by about the cube root of
+        # that (< 1e-3 at |z| ~ 0.74, a 0.1 % change of the observer's bandwidth)
         np.testing.assert_allclose(np.poly(M), np.poly([math.exp(-wo * 1e-3)] * 3),
-                                   rtol=0, atol=1e-12)
+                                   rtol=0, atol=1.5e-8)
+        z = np.linalg.eigvals(M)
+        assert np.abs(z - math.exp(-wo * 1e-3)).max() < 1e-3
 
 
 # ------------------------------------------------------------------ supervisor by hand

@@ -46,6 +46,7 @@ import numpy as np
 
 from .._checks import choice, number
 from .._jit import jit
+from .._precision import significant
 from ..params import ServoParams
 
 __all__ = ["VelocityObserver", "ExtendedStateObserver", "observe", "kalman_gain",
@@ -230,17 +231,18 @@ class VelocityObserver:
 
 def eso_gains(Ts: float, omega_o: float) -> np.ndarray:
     """The ESO's gain [L1 [-], L2 [1/s], L3 [1/s^2]] placing the three poles of its estimation
-    error at ``exp(-omega_o Ts)`` (module notes).
+    error at ``exp(-omega_o Ts)`` (module notes), rounded to 8 significant digits (the same
+    gains on every BLAS kernel).
 
     Examples
     --------
     >>> L = eso_gains(1e-3, 300.0)
-    >>> [round(float(v), 4) for v in L]
-    [0.5934, 175.4097, 17410.5865]
+    >>> [float(v) for v in L]                                  # 8 significant digits
+    [0.59343034, 175.4097, 17410.586]
     >>> Phi = np.array([[1, 1e-3, 5e-7], [0, 1, 1e-3], [0, 0, 1]])
     >>> C = np.array([[1.0, 0.0, 0.0]])
-    >>> char = np.poly((np.eye(3) - np.outer(L, C)) @ Phi)      # (z - exp(-0.3))^3
-    >>> bool(np.allclose(char, np.poly([np.exp(-0.3)] * 3), rtol=0, atol=1e-12))
+    >>> char = np.poly((np.eye(3) - np.outer(L, C)) @ Phi)      # (z - exp(-0.3))^3 to L's digits
+    >>> bool(np.allclose(char, np.poly([np.exp(-0.3)] * 3), rtol=0, atol=1e-8))
     True
     """
     Ts = number("Ts", Ts, "s", positive=True)
@@ -249,7 +251,10 @@ def eso_gains(Ts: float, omega_o: float) -> np.ndarray:
     CP = np.array([1.0, Ts, 0.5 * Ts * Ts])               # C Phi, C = [1, 0, 0]
     O = np.vstack([CP, CP @ Phi, CP @ Phi @ Phi])
     M = Phi - math.exp(-omega_o * Ts) * np.eye(3)
-    return (M @ M @ M) @ np.linalg.solve(O, np.array([0.0, 0.0, 1.0]))
+    # rounded to DESIGN_DIGITS significant digits (workbench._precision): LAPACK's solve and
+    # the matrix products differ in the last bits between BLAS kernels, and the ESO drives
+    # runs (the ADRC's, the adaptive cascade's) in which such bits grow
+    return np.array(significant((M @ M @ M) @ np.linalg.solve(O, np.array([0.0, 0.0, 1.0]))))
 
 
 class ExtendedStateObserver(VelocityObserver):
