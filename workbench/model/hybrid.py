@@ -29,7 +29,7 @@ from .._jit import template
 from .valve import saturate
 
 __all__ = ["advance", "march", "rhs_at", "rhs_smooth", "TEMPLATES", "MAX_EVENTS", "ROOT_ITER",
-           "ROOT_TOL", "G_TOL", "rk4", "left", "g_event"]
+           "ROOT_TOL", "G_TOL", "rk4", "left", "g_event", "side_consts"]
 
 #: Bound by specialisation: the generated model module and the friction law's guards.
 model = None
@@ -38,7 +38,7 @@ triggered = None
 gfun = None
 
 #: The template functions of this module, in dependency order.
-TEMPLATES = ("rk4", "left", "g_event", "advance", "march", "rhs_at", "rhs_smooth")
+TEMPLATES = ("side_consts", "rk4", "left", "g_event", "advance", "march", "rhs_at", "rhs_smooth")
 
 #: Switches located per substep at most.
 MAX_EVENTS = 16
@@ -48,6 +48,17 @@ ROOT_ITER = 60
 ROOT_TOL = 1e-10
 #: Event-function value (normalised) taken as on the switch.
 G_TOL = 1e-13
+
+
+@template
+def side_consts(u, side, p):
+    """The model's per-sample constants of valve side `side` at the command u [V]
+    (``model.consts``), compiled once as a function of its own. The generated ``consts`` is
+    inlined (both sides) wherever it is called, and :func:`advance` calls it at three places
+    (the sample's start, a change of side within it): called through this one it is compiled
+    once, which takes 1-2 s off the first compile of a model's integrator (the
+    arithmetic, and so every number, is the same)."""
+    return model.consts(u, side, p)
 
 
 @template
@@ -87,7 +98,7 @@ def advance(x, u, p, Ts, nsub):
     valve's range); returns (state, number of mode switches located)."""
     u = saturate(u)
     side = model.side_of(x, u)
-    c = model.consts(u, side, p)
+    c = side_consts(u, side, p)
     mode, s, x = classify(x, p)
     h = Ts / nsub
     nev = 0
@@ -135,7 +146,7 @@ def advance(x, u, p, Ts, nsub):
                 side_new = model.side_of(x, u)
                 if side_new != side:
                     side = side_new
-                    c = model.consts(u, side, p)
+                    c = side_consts(u, side, p)
             nev += 1
             rem -= hi
             if rem <= 0.0:
@@ -145,7 +156,7 @@ def advance(x, u, p, Ts, nsub):
             mode, s, x = classify(x, p)
             if model.SIDE_FROM_STATE and model.side_of(x, u) != side:
                 side = model.side_of(x, u)
-                c = model.consts(u, side, p)
+                c = side_consts(u, side, p)
     return x, nev
 
 
@@ -176,7 +187,7 @@ def rhs_at(x, u, p):
     u = saturate(u)
     side = model.side_of(x, u)
     mode, s, x = classify(x, p)
-    return model.rhs(x, side, mode, s, p, model.consts(u, side, p)), mode
+    return model.rhs(x, side, mode, s, p, side_consts(u, side, p)), mode
 
 
 @template
@@ -186,4 +197,4 @@ def rhs_smooth(x, u, p, v_smooth):
     u = saturate(u)
     side = model.side_of(x, u)
     return model.rhs(x, side, model.SLIP, math.tanh(x[model.X_V] / v_smooth), p,
-                     model.consts(u, side, p))
+                     side_consts(u, side, p))
