@@ -13,7 +13,8 @@
   ``cc -O2`` (:func:`workbench.export.plant_loop_timing`, the same commands; the same slope),
   their ratio (target: the loop within 1.5x of C).
 * **Cold compile** (:func:`cold_compile`): a new process with an empty compiled-code cache
-  imports workbench and runs the 40 s pulse once (every compile included).
+  imports workbench and runs the 40 s pulse once (every compile included, and per piece),
+  then a second controller; a new process on that cache runs a model option.
 """
 from __future__ import annotations
 
@@ -102,17 +103,77 @@ def per_substep(repeat: int = 5) -> dict:
                     "loop)")
 
 
-def cold_compile() -> dict:
-    """A new process, an empty compiled-code cache: import workbench, run the 40 s pulse."""
-    code = ("import time; t=time.perf_counter(); import workbench as wb; t1=time.perf_counter();"
-            " wb.simulate(wb.Plant(), wb.IncrementalPID.table4(), wb.reference.pulse(), 40.0);"
-            " print(t1-t, time.perf_counter()-t1)")
+#: The cold-compile measurement, run in a new process: import, then each step of argv[1]
+#: (``base``: the 40 s pulse under the Table 4 PID on the base model; ``second``: the same under
+#: a second built-in controller; ``option``: the Table 4 PID on the LuGre model option, its
+#: generation timed apart), with numba's compile events summed per piece (self time).
+_COLD = r"""
+import json, sys, time
+from numba.core import event
+stack, pieces = [], {}
+def piece(name):
+    if name.startswith(("march", "jac_")):
+        return "probe"
+    if name.startswith(("run", "measure")) or name.endswith("_step"):
+        return "loop"
+    return "plant"
+class Timer(event.Listener):
+    def on_start(self, ev):
+        stack.append([time.perf_counter(), 0.0])
+    def on_end(self, ev):
+        t, inner = stack.pop()
+        dt = time.perf_counter() - t
+        if stack:
+            stack[-1][1] += dt
+        k = piece(ev.data["dispatcher"].py_func.__qualname__)
+        pieces[k] = pieces.get(k, 0.0) + dt - inner
+event.register("numba:compile", Timer())
+t0 = time.perf_counter()
+import workbench as wb
+out = dict(import_s=time.perf_counter() - t0)
+for step in sys.argv[1].split(","):
+    pieces.clear()
+    t = time.perf_counter()
+    ctrl = (wb.PositionalPID(kp=200.0, ki=0.0, kd=5.0, tf=0.005) if step == "second"
+            else wb.IncrementalPID.table4())
+    plant = wb.Plant(model={"friction": "lugre"}) if step == "option" else wb.Plant()
+    if step == "option":
+        out["option_generate_s"] = time.perf_counter() - t
+        t = time.perf_counter()
+    wb.simulate(plant, ctrl, wb.reference.pulse(), 40.0)
+    out[step + "_s"] = time.perf_counter() - t
+    out[step + "_pieces_s"] = {k: round(v, 3) for k, v in sorted(pieces.items())}
+print(json.dumps(out))
+"""
+
+
+def _cold(steps: str, cache: str) -> dict:
+    import json
+    env = dict(os.environ, WORKBENCH_CACHE_DIR=cache, WORKBENCH_QUIET="1")
+    out = subprocess.run([sys.executable, "-c", _COLD, steps], capture_output=True, text=True,
+                         check=True, env=env, cwd=cache)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def cold_compile(option: bool = True) -> dict:
+    """A new process, an empty compiled-code cache: import workbench, run the 40 s pulse
+    (``import_s``, ``first_run_s``, ``total_s``), its compile per piece
+    (``first_run_pieces_s``: ``plant`` the integrator, ``probe`` the accuracy probe, ``loop``
+    the loop with its kernel and the sensors; numba's compile events, self time), then a
+    second built-in controller in the same process (``second_controller_s``: only its loop
+    compiles); with `option`, a new process on that cache runs the LuGre model option
+    (``option_generate_s`` its sympy generation and Plant, ``option_first_run_s`` its first run)."""
     with tempfile.TemporaryDirectory() as tmp:
-        env = dict(os.environ, WORKBENCH_CACHE_DIR=tmp, WORKBENCH_QUIET="1")
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                             check=True, env=env, cwd=tmp)
-    imp, first = (float(v) for v in out.stdout.split()[-2:])
-    return dict(import_s=imp, first_run_s=first, total_s=imp + first)
+        a = _cold("base,second", tmp)
+        b = _cold("option", tmp) if option else {}
+    out = dict(import_s=a["import_s"], first_run_s=a["base_s"],
+               total_s=a["import_s"] + a["base_s"],
+               first_run_pieces_s=a["base_pieces_s"], second_controller_s=a["second_s"],
+               second_controller_pieces_s=a["second_pieces_s"])
+    if b:
+        out.update(option="friction=lugre", option_generate_s=b["option_generate_s"],
+                   option_first_run_s=b["option_s"], option_pieces_s=b["option_pieces_s"])
+    return out
 
 
 def batch_report(b: dict) -> str:
@@ -136,4 +197,13 @@ def batch_report(b: dict) -> str:
     if cc is not None:
         lines.append(f"cold compile (empty cache, new process): import {cc['import_s']:.1f} s, "
                      f"first 40 s run {cc['first_run_s']:.1f} s")
+        pieces = cc.get("first_run_pieces_s")
+        if pieces:
+            lines.append("  of which compiling " + ", ".join(
+                f"{k} {v:.1f} s" for k, v in pieces.items()) + "; a second controller then "
+                f"{cc['second_controller_s']:.1f} s")
+        if "option_first_run_s" in cc:
+            lines.append(f"  the model option {cc['option']} (base cached): generated in "
+                         f"{cc['option_generate_s']:.1f} s, first run "
+                         f"{cc['option_first_run_s']:.1f} s")
     return "\n".join(lines)

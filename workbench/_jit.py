@@ -31,7 +31,7 @@ import numba
 
 from . import _numba_cache
 
-__all__ = ["jit", "template", "specialise", "is_cached", "announce"]
+__all__ = ["jit", "template", "specialise", "is_cached", "announce", "announced"]
 
 
 def jit(fn=None, **options):
@@ -130,3 +130,8 @@ def announce(key, text: str) -> None:
         return
     _ANNOUNCED.add(key)
     print(f"workbench: {text}", file=sys.stderr, flush=True)
+
+
+def announced(key) -> bool:
+    """True once :func:`announce` has been called with `key` in this process."""
+    return key in _ANNOUNCED

@@ -41,8 +41,10 @@ def kernels(model, tag: str | None = None) -> SimpleNamespace:
 
     Returns a namespace with ``model``, ``law`` (its
     :class:`~workbench.model.friction.FrictionLaw`), ``classify``, ``triggered``, ``gfun``,
-    ``rk4``, ``advance``, ``march``, ``rhs_at``, ``rhs_smooth``, ``tag`` and ``cacheable``
-    (whether code built on it may be cached on disk: the law is package code)."""
+    ``side_consts``, ``rk4``, ``advance``, ``march``, ``rhs_at``, ``rhs_smooth``, ``tag`` and
+    ``cacheable`` (whether code built on it may be cached on disk: the law is package code).
+    Each is compiled on its first call (nothing eagerly) and cached on disk on its own, so a
+    loop built on them (one per controller) reuses them."""
     law = get_law(getattr(model, "FRICTION", "zeroband"))
     cacheable = is_builtin(law)
     tag = tag or model_tag(model)

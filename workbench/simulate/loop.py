@@ -24,14 +24,15 @@ import sys
 
 import numpy as np
 
-from .._jit import announce, is_cached, specialise, template
+from .._jit import announce, announced, is_cached, specialise, template
 from .._metrics_compiled import reduce_run
 from ..controllers.base import N_MEAS, is_builtin_kernel
 from ..model.valve import U_MAX, U_MIN, saturate
 from .sensors import measure
 
 __all__ = ["run", "run_batch", "compiled_loop", "compiled_batch", "run_python", "OK",
-           "BAD_COMMAND", "BAD_STATE", "kernel_is_builtin", "COMPILE_S", "TEMPLATES", "state_ok"]
+           "BAD_COMMAND", "BAD_STATE", "kernel_is_builtin", "COMPILE_S", "TEMPLATES", "state_ok",
+           "announce_plant", "plant_compile_s"]
 
 #: Bound by specialisation: the generated model, its classify and advance, the controller.
 model = None
@@ -158,24 +159,73 @@ def _specialised(kern, kernel):
     return ns
 
 
-#: Rough cold-compile times on a 2-core machine [s] (``python -m analysis bench`` measures
-#: them): the integrator and plant of a model, and one loop on top of them.
-COMPILE_S = dict(plant=25.0, loop=8.0, user=2.0)
+#: Cold-compile times on a 2-core machine [s], as measured by ``python -m analysis bench``
+#: (:func:`analysis._bench_batch.cold_compile`, an empty cache, per piece): ``plant`` the
+#: integrator of a model (:func:`workbench.model.hybrid.advance` with the model's right-hand
+#: side and friction guards, and its operating point), ``probe`` what the accuracy budget adds
+#: (the open-loop probe and the slip-mode Jacobians of
+#: :func:`workbench.model.accuracy.stable_substeps`), ``loop`` the simulator loop of one
+#: built-in controller on top of them (its kernel and the sensors included), ``user`` a user's
+#: kernel and its loop (compiled once per process), ``batch`` the batch loop of one controller
+#: (:func:`run_batch`) and ``metrics`` the compiled metrics it reduces runs with (once for all
+#: controllers).
+COMPILE_S = dict(plant=6.5, probe=2.5, loop=1.4, user=1.5, batch=2.5, metrics=3.5)
+
+
+def _ready(fn) -> bool:
+    """True when calling the dispatcher `fn` compiles nothing: it is compiled in this process
+    or has an entry in the on-disk cache."""
+    return bool(fn.signatures) or is_cached(fn)
+
+
+def _model_name(kern) -> str:
+    return "the base model" if kern.tag == "base" else f"the model {kern.tag.split('_')[0]!r}"
+
+
+def plant_compile_s(kern, probe: bool = False) -> float:
+    """Seconds (:data:`COMPILE_S`) of compiling what a run on the model numerics `kern` needs
+    before its loop and that is not compiled yet: the integrator, and with `probe` (a run that
+    chooses its substeps from an accuracy budget) the accuracy probe; 0 when all is ready."""
+    secs = 0.0 if _ready(kern.advance) else COMPILE_S["plant"]
+    if probe and not (_ready(kern.march) and _ready(kern.model.jac_forward)
+                      and _ready(kern.model.jac_reverse)):
+        secs += COMPILE_S["probe"]
+    return secs
+
+
+def announce_plant(kern, probe: bool = False) -> None:
+    """One line on stderr before a run compiles the numerics of its model (integrator and, with
+    `probe`, the accuracy probe): what and roughly how long; nothing when they are ready."""
+    secs = plant_compile_s(kern, probe)
+    if secs <= 0.0:
+        return
+    if kern.cacheable:
+        when = f"first use on this machine: about {secs:.0f} s on 2 cores; cached afterwards"
+    else:                              # a friction law from outside the package
+        when = f"with the friction law {kern.law.name!r}: about {secs:.0f} s, once per process"
+    announce((kern.tag, "plant"), f"compiling the numerics of {_model_name(kern)} ({when})")
 
 
 def _announce_compile(kern, kernel, fn, what: str, label=None) -> None:
-    """One line on stderr before the first call of `fn` compiles it (what, roughly how long)."""
+    """One line on stderr before the first call of `fn` compiles it (what, roughly how long:
+    the loop, and the integrator if that is neither compiled nor announced yet)."""
+    if _ready(fn):
+        return
     name = label or kernel.py_func.__qualname__
-    model = "the base model" if kern.tag == "base" else f"the model {kern.tag.split('_')[0]!r}"
-    if not kernel_is_builtin(kernel):
+    model = _model_name(kern)
+    builtin = kernel_is_builtin(kernel)
+    secs = COMPILE_S["loop" if builtin else "user"]
+    if what == "batch loop":
+        secs += COMPILE_S["batch"] - COMPILE_S["loop"]
+        secs += 0.0 if _ready(reduce_run) else COMPILE_S["metrics"]
+    secs += 0.0 if announced((kern.tag, "plant")) else plant_compile_s(kern)
+    if not builtin:
         announce((kern.tag, id(kernel), what), f"compiling the {what} for your controller "
-                 f"{name} on {model} (about {COMPILE_S['user']:.0f} s, once per process)")
+                 f"{name} on {model} (about {secs:.0f} s, once per process)")
     elif not kern.cacheable:           # a friction law from outside the package
         announce((kern.tag, name, what), f"compiling the {what} for {name} on {model} with "
-                 f"the friction law {kern.law.name!r} (about "
-                 f"{COMPILE_S['loop'] + COMPILE_S['plant']:.0f} s, once per process)")
-    elif not is_cached(fn):
-        secs = COMPILE_S["loop"] + (0.0 if is_cached(kern.advance) else COMPILE_S["plant"])
+                 f"the friction law {kern.law.name!r} (about {secs:.0f} s, once per process)")
+    else:
         announce((kern.tag, name, what), f"compiling the {what} for {name} on {model} "
                  f"(first use on this machine: about {secs:.0f} s on 2 cores; cached "
                  "afterwards)")

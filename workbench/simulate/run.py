@@ -38,7 +38,7 @@ from ..model.plant import X_PA, X_PB, X_Y, Plant
 from ..options import ModelOptions
 from ..params import ServoParams
 from ..reference import as_reference
-from .loop import BAD_COMMAND, OK, compiled_loop, run_python
+from .loop import BAD_COMMAND, OK, announce_plant, compiled_loop, run_python
 from ..model.accuracy import DEFAULT_ACCURACY, substeps
 from .result import SimulationResult
 from .sensors import Sensors
@@ -331,6 +331,7 @@ def prepare(plant, controller, reference, t_end: float, x0=None, Ts: float = 1e-
                          f"than max_memory = {max_memory / 1e9:.3g} GB: shorten t_end, "
                          f"record every N-th sample (record_every), or raise max_memory")
     n = int(n_float)
+    announce_plant(plant.kernels, probe=accuracy is not None)
     if (x0 is None or u0 is None or accuracy is not None) and op is None:
         op = plant.operating_point(0.0)
     x0 = op.x.copy() if x0 is None else plant.check_state(x0).copy()
