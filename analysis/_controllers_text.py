@@ -7,11 +7,29 @@ import math
 
 import numpy as np
 
+import workbench as wb
 from workbench import metrics
 from workbench.model.plant import ENDSTOP
+from workbench.simulate.sensors import SensorModel
 
-from ._controllers_runs import (BAND, PRESETS, T_LONG, TS, _final_gains, _intervals,
-                                _sine_windows)
+from ._common import require
+
+from ._controllers_runs import (BAND, NOISE_STD, PRESETS, T_END, T_LONG, TS, WINDOW,
+                                _final_gains, _intervals, _sine_windows)
+
+_WORDS = {1: "one", 2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven",
+          8: "eight", 9: "nine", 10: "ten"}
+
+
+def _sci(v):
+    """A gain as the paper's tables write it: 1e-5, not 1e-05."""
+    m, e = f"{v:.0e}".split("e")
+    return f"{m}e{int(e)}"
+
+
+def _mm_band():
+    """The band of the edge metrics as the prose writes it ('1 mm')."""
+    return f"{BAND * 1e3:g} mm"
 
 
 def _range(vals, nd):
@@ -136,6 +154,25 @@ def _s(v):
 
 def _verdict(preset, pf, sf, fz):
     n = pf["n_edges"]
+    study = "controllers"
+    t4, t6 = wb.IncrementalPID.table4(), wb.IncrementalPID.table6()
+    # the gain margin's phase crossover at mid-stroke over both runs, to the nearest 100 rad/s
+    w_pc = np.concatenate([fz[r]["mid_w_pc"] for r in ("pulse", "sine")])
+    w_pc_near = float(np.round(np.nanmedian(w_pc), -2))
+    require(study, np.nanmin(w_pc) > 0.8 * w_pc_near and np.nanmax(w_pc) < 1.2 * w_pc_near,
+            f"{preset}: the frozen loops' phase crossover at mid-stroke is near "
+            f"{w_pc_near:.0f} rad/s")
+    kd_drift = max(pf["kd_change_pct"], sf["kd_change_pct"]) / 100.0
+    kd_drift_words = "a fifth"
+    require(study, 0.15 <= kd_drift < 0.25, f"{preset}: Kd drifts by up to {kd_drift_words} "
+            f"(largest change {100 * kd_drift:.1f} %)")
+    require(study, max(pf["kp_change_pct"], sf["kp_change_pct"]) < 1.0,
+            f"{preset}: Kp barely moves (< 1 %)")
+    kd_orders = min(float(np.nanmin(np.log10(np.asarray(fz[r]["kp"]) / np.asarray(fz[r]["kd"]))))
+                    for r in ("pulse", "sine"))
+    kd_orders_near = int(math.ceil(kd_orders))
+    require(study, kd_orders_near - kd_orders < 0.25, f"{preset}: Kd stays nearly "
+            f"{kd_orders_near} orders of magnitude below Kp (least {kd_orders:.2f})")
     lines = [f"### Verdict, {preset} preset"]
     ratio = pf["iae_rbf"] / pf["iae_pid"]
     lines.append(
@@ -143,9 +180,9 @@ def _verdict(preset, pf, sf, fz):
         f"against {pf['iae_pid']:.3f} m s for the PID ({100 * (1 - ratio):.1f} % less). Rise "
         f"times per edge (10-90 % of the step from where the slider was): PID "
         f"{', '.join(_s(v) for v in pf['rise_pid'])}; RBF "
-        f"{', '.join(_s(v) for v in pf['rise_rbf'])}. Within 1 mm of the target: the PID on "
+        f"{', '.join(_s(v) for v in pf['rise_rbf'])}. Within {_mm_band()} of the target: the PID on "
         f"{pf['band_pid']} of {n} edges, the RBF loop on {pf['band_rbf']} of {n} "
-        f"(after {', '.join(_s(v) for v in pf['t_band_rbf'])}); staying within 1 mm to the "
+        f"(after {', '.join(_s(v) for v in pf['t_band_rbf'])}); staying within {_mm_band()} to the "
         f"next edge: PID {pf['settle_pid']}, RBF {pf['settle_rbf']} of {n}.")
     if pf["endstop_pct"] > 0:
         lines.append(
@@ -173,13 +210,13 @@ def _verdict(preset, pf, sf, fz):
         f"tuning drifts to, not the adaptation.")
     s_ratio = sf["iae"]["rbf6"] / sf["iae"]["pid6"]
     lines.append(
-        f"**Sine (Table 6).** Fair comparison (same initial gains, Kp 30): IAE "
+        f"**Sine (Table 6).** Fair comparison (same initial gains, Kp {t6.kp:g}): IAE "
         f"{sf['iae']['rbf6']:.3f} against {sf['iae']['pid6']:.3f} m s "
         f"({100 * (1 - s_ratio):.0f} % less); RMS error over the third period "
         f"{sf['rms3']['rbf6'] * 1e3:.2f} mm against {sf['rms3']['pid6'] * 1e3:.2f} mm (first "
         f"period {sf['rms1']['rbf6'] * 1e3:.2f} against {sf['rms1']['pid6'] * 1e3:.2f} mm: the "
-        f"RBF loop improves as Ki grows). Against Table 4's PID (Kp 8; not a fair comparison, "
-        f"it is a 4x smaller proportional gain) the IAE is {sf['iae']['pid4']:.3f} m s. Ki "
+        f"RBF loop improves as Ki grows). Against Table 4's PID (Kp {t4.kp:g}; not a fair "
+        f"comparison, it is a {t6.kp / t4.kp:.0f}x smaller proportional gain) the IAE is {sf['iae']['pid4']:.3f} m s. Ki "
         f"grows {sf['ki0']:.3g} -> {sf['ki1']:.3g} per sample while Kp ends at "
         f"{sf['kp1']:.4f}; the fixed PID at those final gains has IAE "
         f"{sf['iae']['pid_rbf6_end']:.3f} m s, better than the RBF loop itself.")
@@ -197,8 +234,9 @@ def _verdict(preset, pf, sf, fz):
                           for r in ('pulse', 'sine') for w in ('mid', 'cur')))
         + ". The margin that shrinks is the phase margin at the low-frequency crossover, "
         "where the growing integral action adds phase lag; the gain margin (set by the "
-        "pneumatic resonance near 100 rad/s) hardly changes, since Kp barely moves and Kd, "
-        "although it drifts by up to a fifth, stays nearly five orders of magnitude below Kp.")
+        f"pneumatic resonance near {w_pc_near:.0f} rad/s) hardly changes, since Kp barely "
+        f"moves and Kd, although it drifts by up to {kd_drift_words}, stays nearly "
+        f"{_WORDS[kd_orders_near]} orders of magnitude below Kp.")
     return "\n\n".join(lines)
 
 def _pct_less(a, b):
@@ -232,38 +270,40 @@ def _headline(facts, noise_rows, sens, long):
                                                                       "N(0, 0.1 mm)")]
     s_c = nz[("consistent", "sine", "rbf6", "sensor model")]
     pn_c = nz[("consistent", "pulse", "rbf5", "N(0, 0.1 mm)")]
+    sm = SensorModel()                       # the "sensor model" noise rows' sensor chain
+    t4, t6 = wb.IncrementalPID.table4(), wb.IncrementalPID.table6()
     text = [
         "## Does the RBF-tuned PID approach faster?",
         f"**Consistent preset (the default), pulse: yes, by "
         f"{min(d_c):.1f}-{max(d_c):.1f} s in rise time where both loops complete the rise, "
         f"but only by overshooting into the end stop.** Rise times (10-90 % of the step from "
-        f"where the slider was) of the four edges: RBF {rises(pc, 'rbf')} against PID "
+        f"where the slider was) of the {_WORDS[pc['n_edges']]} edges: RBF {rises(pc, 'rbf')} against PID "
         f"{rises(pc, 'pid')} (the PID does not complete 90 % of the steps at "
         f"{' and '.join(never_c)} within the {pc['half_period']:g} s half-period at all). IAE "
         f"{pc['iae_rbf']:.3f} against "
         f"{pc['iae_pid']:.3f} m s ({_pct_less(pc['iae_rbf'], pc['iae_pid']):.0f} % less). The "
-        f"RBF loop comes within 1 mm of the target on {pc['band_rbf']} of {pc['n_edges']} "
+        f"RBF loop comes within {_mm_band()} of the target on {pc['band_rbf']} of {pc['n_edges']} "
         "edges (PID "
         f"{pc['band_pid']}), but by passing through it: from t = {pc['first_endstop']:.1f} s it "
         f"runs into the end stop {pc['past_target'] * 1e3:.0f} mm past the target and stays "
         "there until the next edge "
-        f"({pc['endstop_pct']:.0f} % of the run), so it stays within 1 mm on {pc['settle_rbf']} "
+        f"({pc['endstop_pct']:.0f} % of the run), so it stays within {_mm_band()} on {pc['settle_rbf']} "
         f"of {pc['n_edges']} edges (PID {pc['settle_pid']}).",
         f"**Paper preset, pulse: hardly.** Rise times RBF {rises(pp, 'rbf')} against PID "
         f"{rises(pp, 'pid')}; IAE {pp['iae_rbf']:.3f} against {pp['iae_pid']:.3f} m s "
         f"({_pct_less(pp['iae_rbf'], pp['iae_pid']):.0f} % less). The RBF loop enters the "
-        f"1 mm band on {pp['band_rbf']} of 4 edges (PID {pp['band_pid']}: on the others it "
+        f"{_mm_band()} band on {pp['band_rbf']} of {pp['n_edges']} edges (PID {pp['band_pid']}: on the others it "
         f"stops {_missed_text(pp['missed_pid'])}), and stays in it on {pp['settle_rbf']} (PID "
         f"{pp['settle_pid']}); on the others it sticks "
         f"{', '.join(_mm(v) for v in pp['over_rbf'] if v > BAND)} past the target.",
         f"**Sine: yes, against the fair baseline.** Against the PID with the same initial gains "
-        f"(Kp 30, Ki 1e-5, Kd 1e-4) the RBF loop has "
+        f"(Kp {t6.kp:g}, Ki {_sci(t6.ki)}, Kd {_sci(t6.kd)}) the RBF loop has "
         f"{_pct_less(sc['iae']['rbf6'], sc['iae']['pid6']):.0f} % (consistent) and "
         f"{_pct_less(sp['iae']['rbf6'], sp['iae']['pid6']):.0f} % (paper) less IAE, and its RMS "
         f"error in the third period is {sc['rms3']['rbf6'] * 1e3:.1f} against "
-        f"{sc['rms3']['pid6'] * 1e3:.1f} mm (consistent). Comparing with Table 4's PID (Kp 8) "
-        f"instead mixes a 4x smaller proportional gain into the result and is not fair.",
-        f"**Mechanism: a monotone Ki drift.** In 40 s on the consistent preset Kp moves at "
+        f"{sc['rms3']['pid6'] * 1e3:.1f} mm (consistent). Comparing with Table 4's PID (Kp {t4.kp:g}) "
+        f"instead mixes a {t6.kp / t4.kp:.0f}x smaller proportional gain into the result and is not fair.",
+        f"**Mechanism: a monotone Ki drift.** In {T_END:g} s on the consistent preset Kp moves at "
         f"most {pc['kp_change_pct']:.2g} % (pulse) and {sc['kp_change_pct']:.2g} % (sine) from "
         f"its start and Kd at most {pc['kd_change_pct']:.2g} % and {sc['kd_change_pct']:.2g} % "
         f"(pulse: {pc['kd0']:.3g} -> {pc['kd1']:.3g}), while Ki grows "
@@ -284,23 +324,23 @@ def _headline(facts, noise_rows, sens, long):
         f"reaches {lc['pulse']['ki'][-1]:.3g} on the pulse and {lc['sine']['ki'][-1]:.3g} on "
         f"the sine, the frozen loop's phase margin falls to {lc['pulse']['pm'][-1]:.0f} and "
         f"{lc['sine']['pm'][-1]:.0f} deg, and on the pulse the RBF loop spends "
-        f"{lc['pulse']['endstop_rbf_pct'][-1]:.0f} % of the last 40 s at the end stop (paper "
-        f"preset: {lp['pulse']['endstop_rbf_pct'][-1]:.0f} %, with an IAE per 40 s of "
+        f"{lc['pulse']['endstop_rbf_pct'][-1]:.0f} % of the last {WINDOW:g} s at the end stop (paper "
+        f"preset: {lp['pulse']['endstop_rbf_pct'][-1]:.0f} %, with an IAE per {WINDOW:g} s of "
         f"{lp['pulse']['iae_rbf'][-1]:.3f} against the PID's {lp['pulse']['iae_pid'][-1]:.3f} "
         f"m s: {'worse' if paper_rbf_worse else 'still better'} "
         f"than the PID by then). On the sine the error keeps shrinking (IAE in the "
-        f"last 40 s {lc['sine']['iae_rbf'][-1]:.3f} m s, consistent).",
-        f"**With measurement noise the advantage goes.** With N(0, 0.1 mm) on the fed-back "
+        f"last {WINDOW:g} s {lc['sine']['iae_rbf'][-1]:.3f} m s, consistent).",
+        f"**With measurement noise the advantage goes.** With N(0, {NOISE_STD * 1e3:g} mm) on the fed-back "
         f"position the Jacobian estimate becomes noise (on the sine, consistent preset: J > 0 "
         f"on {n_c['jac_pos_pct']:.0f} % of the samples, median {n_c['jac_median']:.2g} m/V), "
         f"Ki ends at {n_c['ki_end']:.2g} instead of {sc['ki1']:.2g}, and the sine IAE is "
         f"{n_c['iae_mm_s'] / 1e3:.3f} m s against the noisy PID's {q_c['iae_mm_s'] / 1e3:.3f} "
         f"(paper preset: {n_p['iae_mm_s'] / 1e3:.3f} against {q_p['iae_mm_s'] / 1e3:.3f}). On "
-        f"the pulse the RBF loop then reaches 1 mm on {pn_c['edges_1mm']} edges and "
+        f"the pulse the RBF loop then reaches {_mm_band()} on {pn_c['edges_1mm']} edges and "
         f"never hits the end stop (J stays positive there but its median falls to "
         f"{pn_c['jac_median']:.2f} m/V, Ki ends at {pn_c['ki_end']:.2g} instead of "
-        f"{pc['ki1']:.2g}). With the rig's estimated sensor chain (5 um noise, 6.1 um "
-        f"quantisation) the effect is smaller but visible: sine IAE "
+        f"{pc['ki1']:.2g}). With the rig's estimated sensor chain ({sm.noise_std * 1e6:.0f} um noise, "
+        f"{sm.lsb * 1e6:.1f} um quantisation) the effect is smaller but visible: sine IAE "
         f"{s_c['iae_mm_s'] / 1e3:.3f} m s (noise-free {sc['iae']['rbf6']:.3f}), J > 0 on "
         f"{s_c['jac_pos_pct']:.0f} % of the samples.",
     ]

@@ -39,6 +39,7 @@ import numpy as np
 
 import workbench as wb
 from workbench import linear
+from workbench.simulate.sensors import SensorModel
 
 from ._controllers_figs import (DECIMATE, thin, _fig_errors, _fig_frozen, _fig_gains, _fig_long,
                                 _fig_noise, _fig_pulse_response, _fig_robust, _fig_sine_response)
@@ -65,10 +66,10 @@ def _metrics_tables(fs, allruns):
     sine_rows = [r for p in PRESETS for r in _sine_rows(p, allruns[p]["sine"])]
     fs.rows_csv("metrics_pulse.csv", pulse_rows, digits=6, header=(
         "Pulse (Section 5.1), per edge and overall (mean over the 4 edges for the "
-        "step metrics; 'start' is t = 0-2 s from y = 0)\nband 1 mm; ss_error = mean "
+        f"step metrics; 'start' is t = 0-2 s from y = 0)\nband {BAND * 1e3:g} mm; ss_error = mean "
         "|e| over the last 20 % (2 s) of the segment; NaN = never reached"))
     fs.rows_csv("metrics_sine.csv", sine_rows, digits=6, header=(
-        f"Sine 90 mm, omega 0.5 rad/s (period {SINE_PERIOD:.4f} s), 40 s\n"
+        f"Sine 90 mm, omega 0.5 rad/s (period {SINE_PERIOD:.4f} s), {T_END:g} s\n"
         "rms_periodN: RMS error over the N-th whole period; ss_error = mean |e| over "
         "the last 8 s"))
     pcols = ["preset", "controller", "segment"] + [c for c, _, _ in PULSE_COLS[1:]]
@@ -262,9 +263,11 @@ def build(fs) -> None:
                        "the operating point is recomputed for each variant. "
                        + _robust_text(robust, frozen, sens) + "\n\n" + md_robust)
     fs.sections.append(
-        "## Measurement noise on the fed-back position\n\nN(0, 0.1 mm) white noise, seeded, "
-        "for all four controllers; 'sensor model': `workbench.estimation.SensorModel()` "
-        "defaults (5 um white noise, 6.1 um quantisation), RBF-tuned PIDs only. J: the "
+        f"## Measurement noise on the fed-back position\n\nN(0, {NOISE_STD * 1e3:g} mm) white "
+        "noise, seeded, for all four controllers; 'sensor model': "
+        "`workbench.estimation.SensorModel()` defaults "
+        f"({SensorModel().noise_std * 1e6:.0f} um white noise, {SensorModel().lsb * 1e6:.1f} um "
+        "quantisation), RBF-tuned PIDs only. J: the "
         "network's Jacobian estimate (Eq. 58).\n\n" + md_noise)
     fs.sections.append(
         "## Frozen-gain check\n\nThe vectorized margins agree with "
