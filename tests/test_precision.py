@@ -113,8 +113,9 @@ def pieces(out_dir: str) -> dict:
                                                     p).gains)
     out["kalman"] = repr(kalman_gain(1e-3, 2.0, 5.3e-6))
     # the ESO's gains (a LAPACK solve) feed the ADRC's and the adaptive cascade's runs
+    from workbench.controllers import registry
     for name in ("adrc", "cascade-adaptive"):
-        c = wb.controllers.registry.make(name, params=pc)
+        c = registry.make(name, params=pc)
         out[f"pack_{name}"] = _digest(*c.pack(0.0, 1e-3))
     # the design study's chaotic run: the LQR designed on the consistent preset, paper plant
     lqr = wb.StateFeedback(*wb.design.lqr().gains, params=pp)
