@@ -474,3 +474,9 @@ def test_frequency_response_rejects_mimo_and_bad_frequencies():
         linear.frequency_response(lin, [[1.0, 2.0]])
     with pytest.raises(ValueError, match="omega"):
         linear.frequency_response(lin, [np.nan])
+
+
+def test_frequency_response_refuses_what_is_not_a_state_space():
+    from workbench import linear
+    with pytest.raises(TypeError, match="sys must be a state space"):
+        linear.frequency_response(None, [1.0])

@@ -63,3 +63,9 @@ def test_law_substeps_rejects_bad_inputs(kw, match):
 def test_law_substeps_rejects_a_wrong_params_type():
     with pytest.raises(TypeError, match="params"):
         law_substeps({"mass": 1.0})
+
+
+@pytest.mark.parametrize("pressure", [-1.0, 0.0, float("nan")])
+def test_static_friction_names_a_bad_pressure(pressure):
+    with pytest.raises(ValueError, match=r"pressure must be"):
+        static_friction([0.1], P, pressure=pressure)

@@ -316,6 +316,9 @@ def frequency_response(sys, omega) -> np.ndarray:
     >>> [round(float(np.degrees(np.angle(h))), 1) for h in H]          # [deg]
     [-90.4, -94.3]
     """
+    if not all(hasattr(sys, m) for m in ("A", "B", "C", "D")):
+        raise TypeError(f"sys must be a state space (control.StateSpace), got "
+                        f"{type(sys).__name__}")
     A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
     if B.shape[1] != 1 or C.shape[0] != 1:
         raise ValueError(f"sys must have one input and one output, got {B.shape[1]} and "

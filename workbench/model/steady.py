@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._checks import number
 from ..options import ModelOptions
 from ..params import ServoParams
 from .plant import X_PA, X_PB, X_V, Plant
@@ -61,7 +62,8 @@ def static_friction(speeds, params=None, model=None, *, pressure: float | None =
     params = ServoParams.coerce(params)
     plant = Plant(params, model=ModelOptions.coerce(model))
     op = plant.operating_point(0.0)
-    P = op.pressure if pressure is None else float(pressure)
+    P = op.pressure if pressure is None else number("pressure", pressure, "Pa (absolute)",
+                                                     positive=True)
     fp = 2.0 * max(params.Fs, params.Fsfmax)
     dp = fp / params.A
     names = plant.state_names
