@@ -613,19 +613,16 @@ def _closed_loop_traces_figure(fs, traces):
             ax.plot(v[vname][0].t, v[vname][0].y * 1e3, color=col, lw=0.8, ls="--")
         ax.set_ylabel("position [mm]")
         ax.set_title(f"{key}: position")
-        ax = axs[1, j]
-        for vname, col in (("measured", "C0"), ("kf", "C1")):
-            ax.plot(clean.t, (v[vname][0].y - clean.y) * 1e6, color=col, lw=0.8,
-                    label=FEEDS[vname])
-        ax.set_ylabel("y - y(noise-free) [um]")
-        ax.set_title("Effect of the sensor on the position")
-        ax = axs[2, j]
-        for vname, col in (("measured", "C0"), ("kf", "C1")):
-            ax.plot(clean.t, (v[vname][0].u - clean.u) * 1e3, color=col, lw=0.5,
-                    label=FEEDS[vname])
-        ax.set_ylabel("u - u(noise-free) [mV]")
-        ax.set_xlabel("time [s]")
-        ax.set_title("Effect of the sensor on the valve command")
+        # the change each sensor makes against the noise-free run: position, valve command
+        for ax, sig, scale, lw, ylabel, what in (
+                (axs[1, j], "y", 1e6, 0.8, "y - y(noise-free) [um]", "the position"),
+                (axs[2, j], "u", 1e3, 0.5, "u - u(noise-free) [mV]", "the valve command")):
+            for vname, col in (("measured", "C0"), ("kf", "C1")):
+                ax.plot(clean.t, (getattr(v[vname][0], sig) - getattr(clean, sig)) * scale,
+                        color=col, lw=lw, label=FEEDS[vname])
+            ax.set_ylabel(ylabel)
+            ax.set_title(f"Effect of the sensor on {what}")
+        axs[2, j].set_xlabel("time [s]")
     plotting.legend_outside(fig, ncol=4)
     fs.save(fig, "closed_loop_traces",
             "Closed loop with the noisy sensor (pulse, Table 4 PID and Table 5 RBF-PID): "
