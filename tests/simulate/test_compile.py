@@ -58,6 +58,33 @@ def test_a_second_controller_compiles_only_its_loop_on_the_plants_pieces():
     assert len(loop._specialised(kern, guard_kernel(_P.kernel, "_P")).run.signatures) == 1
 
 
+@numba.njit
+def _q_kernel(cp, cs, r, meas, rec):
+    rec[0] = r - meas[0]
+    return cs[0] + cp[0] * rec[0]
+
+
+class _Q(_P):
+    """A user's controller of its own (its loop is this test's alone: no other test has
+    compiled it in this process)."""
+    kernel = staticmethod(_q_kernel)
+
+
+def test_a_simulate_after_a_batch_reuses_the_loop_the_batch_compiled():
+    """The batch loop calls the simulator loop with the argument types a plain simulate
+    passes (k0 and every as int64 values: with the literals 0 and 1 numba compiled the loop
+    a second time for the first simulate after a batch)."""
+    from workbench.ensemble import Cases
+    from workbench.ensemble.outputs import run_chunk
+    plant = wb.Plant()
+    spec = Cases(_Q, [{}, {}], reference=wb.reference.step(0.01), t_end=0.05)
+    assert [r[1] for r in run_chunk(spec, range(2), batch=True)] == ["ok", "ok"]
+    wb.simulate(plant, _Q(), wb.reference.step(0.01), 0.05)
+    ns = loop._specialised(plant.kernels, guard_kernel(_Q.kernel, "_Q"))
+    assert len(ns.run_batch.signatures) == 1
+    assert len(ns.run.signatures) == 1, ns.run.signatures
+
+
 def test_a_plain_simulate_does_not_compile_the_batch_loop():
     plant = wb.Plant()
     wb.simulate(plant, _P(), wb.reference.step(0.01), 0.05)

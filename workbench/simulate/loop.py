@@ -115,8 +115,10 @@ def run_batch(CP, CS, P, X0, NSUB, SP, SS, NOISE, r, t, Ts, bounds, bands, ss_fr
         rec = np.zeros(nrec)
         for q in range(E.shape[0]):
             E[q] = 0
-        done, status, x = run(CP[i], CS[i], rec, X0[i], P[i], r, 0, Ts, NSUB[i], SP[i], SS[i],
-                              NOISE[i], 1, X, U, UR, M, E, REC, Z)
+        # k0 = 0 and every = 1 as int64 values, not literals: the loop compiled for a plain
+        # simulate serves here (a literal would make numba compile `run` once more)
+        done, status, x = run(CP[i], CS[i], rec, X0[i], P[i], r, np.int64(0), Ts, NSUB[i],
+                              SP[i], SS[i], NOISE[i], np.int64(1), X, U, UR, M, E, REC, Z)
         STATUS[i] = status
         DONE[i] = done
         for q in range(model.NX):
