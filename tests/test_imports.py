@@ -33,10 +33,13 @@ ALLOWED_LAZY = {
     ("workbench.controllers.state_feedback", "workbench.design.statefb"):
         "StateFeedback.lqr(), a deprecated alias of workbench.design.lqr (which builds a "
         "StateFeedback); the edge goes with the alias",
-    ("workbench.controllers.linear_part", "workbench.linear.loop"):
+    ("workbench.controllers.linear_part", "workbench.linear.controller_loop"):
         "LinearPart.loop_analysis(), a convenience method of the controllers' linear-part "
         "mixin that calls the loop analysis, which itself analyses controllers (as "
         "python-control's LTI methods call its plotting modules)",
+    ("workbench.linear.loop", "workbench.linear.controller_loop"):
+        "linear.loop's __getattr__: the names that moved to linear.controller_loop (issue 23) "
+        "stay importable from their old module",
     ("workbench.symbolic.centre", "workbench.symbolic"):
         "derive_centre(), the continuous centre's checks on the whole derivation "
         "(workbench.symbolic.derive), kept beside the leak law that symbolic.model uses",

@@ -47,3 +47,14 @@ def test_design_loop_is_the_linear_loop_analysis():
     for name in dl.__all__:
         assert getattr(dl, name) is getattr(ll, name)
     assert wb.design.loop_analysis is linear.loop_analysis
+
+
+def test_the_names_moved_to_controller_loop_stay_importable_from_linear_loop():
+    """Issue 23: the analysis of any controller with a linear part moved from linear.loop to
+    linear.controller_loop; the old import path gives the same objects."""
+    import workbench.linear.controller_loop as cl
+    from workbench.linear.loop import LoopAnalysis, loop_analysis
+    assert loop_analysis is cl.loop_analysis and LoopAnalysis is cl.LoopAnalysis
+    import workbench.linear.loop as ll
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        ll.nothing

@@ -1,5 +1,6 @@
-"""The linear part of a controller, for the one loop analysis of :mod:`workbench.linear.loop`
-(:func:`workbench.linear.loop_analysis`, also :func:`workbench.design.loop_analysis`).
+"""The linear part of a controller, for the one loop analysis of
+:mod:`workbench.linear.controller_loop` (:func:`workbench.linear.loop_analysis`, also
+:func:`workbench.design.loop_analysis`).
 
 A controller's *linear part* is its law with the saturation, the friction feed-forward, the
 in-position hold and the valve-centre inverse removed (on the forward side the centre inverse
@@ -70,5 +71,5 @@ class LinearPart:
     def loop_analysis(self, params=None, y0=(-0.09, 0.0, 0.09), Ts: float = 1e-3):
         """Margins at the plant input and closed-loop poles on the plant linearized at the
         positions y0 [m] (:func:`workbench.linear.loop_analysis`)."""
-        from ..linear.loop import loop_analysis
+        from ..linear.controller_loop import loop_analysis
         return loop_analysis(self, params, y0, Ts)

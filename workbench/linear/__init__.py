@@ -93,12 +93,11 @@ from ._common import REST_TOL, STATE_NAMES
 from .frozen import (GAIN_DT, Y_GRID, RestModels, check_frozen, frozen_gain_margins,
                      margins_from_response,
                      max_pole_magnitudes, pid_frequency_response)
-from .loop import (GM_MIN_DB, PID_STATE_NAMES, PM_MIN_DEG, Y0_DEFAULT, LoopAnalysis,
-                   LoopMargins, MarginCheck, closed_loop, closed_loop_poles, discretize,
-                   frequency_response,
-                   gm_cell, gm_phrase, kp_locus, loop_analysis, loop_frd, loop_transfer,
-                   margins, max_pole_magnitude, pid_ss, pid_tf, plant_with_force,
-                   stable_kp_range)
+from .loop import (PID_STATE_NAMES, LoopMargins, closed_loop, closed_loop_poles, discretize,
+                   frequency_response, gm_cell, gm_phrase, kp_locus, loop_frd, loop_transfer,
+                   margins, max_pole_magnitude, pid_ss, pid_tf, stable_kp_range)
+from .controller_loop import (GM_MIN_DB, PM_MIN_DEG, Y0_DEFAULT, LoopAnalysis, MarginCheck,
+                              loop_analysis, plant_with_force)
 from .plant import (MODE_KINDS, Mode, PlantStructure, linearize, modes,
                     natural_frequency_estimate, structure, sweep, viscous_only)
 from .validation import StepComparison, compare_step, kink_error, linear_step
