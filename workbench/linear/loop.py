@@ -28,7 +28,7 @@ __all__ = ["pid_tf", "discretize", "PID_STATE_NAMES", "pid_ss", "loop_transfer",
 #: The names that moved to :mod:`workbench.linear.controller_loop` (issue 23), still
 #: importable from here (:func:`__getattr__`).
 _MOVED = ("GM_MIN_DB", "PM_MIN_DEG", "Y0_DEFAULT", "plant_with_force", "MarginCheck",
-         "LoopAnalysis", "loop_analysis")
+          "LoopAnalysis", "loop_analysis")
 
 
 def __getattr__(name):
