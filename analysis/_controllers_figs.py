@@ -13,8 +13,19 @@ from workbench.params import ServoParams
 from workbench.plotting import OKABE_ITO, SIZES
 
 from ._common import DECIMATE, plt, thin  # noqa: F401 (DECIMATE: re-exported)
-from ._controllers_runs import (COLORS, GAIN_DT, LABELS, PRESETS, SINE_COLORS, T_END, T_LONG,
-                                VARIANTS, WINDOW, _intervals)
+from ._controllers_runs import (BAND, COLORS, GAIN_DT, KP4, KP6, LABELS, NOISE, PRESETS, PULSE_HIGH,
+                                SINE, SINE_COLORS, T_END, T_LONG, VARIANTS, WINDOW, _intervals,
+                                pulse_edges)
+
+#: The fixed PIDs' labels in the long-run and robustness figures.
+PID4 = "PID, Table 4"
+PID6 = f"PID, Kp {KP6:g} (Table 6 start)"
+
+
+def _moves():
+    """The robustness moves as text ("-20 % and +20 %")."""
+    return " and ".join(sorted({label.split(" ", 1)[1] for label, field, _ in VARIANTS
+                                if field is not None}, key=lambda m: float(m[:-2])))
 
 
 
@@ -26,6 +37,8 @@ def _shade_endstop(ax, res, color=OKABE_ITO["vermillion"], alpha=0.12, label=Non
 
 def _fig_pulse_response(fs, allruns):
     fig, axs = plt.subplots(2, 2, figsize=(12, 7.5), width_ratios=(2.2, 1))
+    t_a, t_b = pulse_edges()[2:4]               # the zoom: the second rise to the upper level
+    y_hi, band_mm = PULSE_HIGH * 1e3, BAND * 1e3    # its target and the band [mm]
     for i, preset in enumerate(PRESETS):
         runs = allruns[preset]["pulse"]
         ax, az = axs[i, 0], axs[i, 1]
@@ -39,7 +52,7 @@ def _fig_pulse_response(fs, allruns):
             kw = dict(color=COLORS[key], lw=1.4 if key != "pid_rbf5_end" else 1.0,
                       ls="-" if key != "pid_rbf5_end" else ":")
             ax.plot(thin(res.t), thin(res.y) * 1e3, label=LABELS[key], **kw)
-            w = (res.t >= 22.0) & (res.t <= 32.0)
+            w = (res.t >= t_a) & (res.t <= t_b)
             az.plot(res.t[w], res.y[w] * 1e3, **kw)
         _shade_endstop(ax, runs["rbf5"], label="RBF-tuned PID at the end stop")
         _shade_endstop(az, runs["rbf5"])
@@ -49,20 +62,23 @@ def _fig_pulse_response(fs, allruns):
         ax.text(0.3, y_stop + 1.5, f"end stop +{y_stop:.0f} mm", fontsize="small", va="bottom")
         if i == 0:
             handles, labels = ax.get_legend_handles_labels()
-        # zoom: the approach to +90 mm after the edge at 22 s, around the target
-        k32 = int(metrics.find_edges(r.r)[3]) - 1         # the sample before the 32 s edge
-        ys = np.array([runs[k].y[k32] for k in ("pid4", "rbf5", "pid_rbf5_end")]) * 1e3
-        lo, hi = min(ys.min(), 89.0) - 4.0, min(max(ys.max(), 91.0) + 1.5, 102.0)
-        band = az.fill_between([22, 32], 89.0, 91.0, color=OKABE_ITO["bluish green"], alpha=0.2,
-                               lw=0, label="target +/- 1 mm")
-        az.set(xlim=(22, 32), ylim=(lo, hi), xlabel="time [s]", ylabel="position y [mm]",
-               title=f"{preset}: zoom, approach to +90 mm")
+        # zoom: the approach to the upper level after the edge at t_a, around the target
+        k_b = int(metrics.find_edges(r.r)[3]) - 1         # the sample before the edge at t_b
+        ys = np.array([runs[k].y[k_b] for k in ("pid4", "rbf5", "pid_rbf5_end")]) * 1e3
+        lo = min(ys.min(), y_hi - band_mm) - 4.0
+        hi = min(max(ys.max(), y_hi + band_mm) + 1.5, 102.0)
+        band = az.fill_between([t_a, t_b], y_hi - band_mm, y_hi + band_mm,
+                               color=OKABE_ITO["bluish green"], alpha=0.2, lw=0,
+                               label=f"target +/- {band_mm:g} mm")
+        az.set(xlim=(t_a, t_b), ylim=(lo, hi), xlabel="time [s]", ylabel="position y [mm]",
+               title=f"{preset}: zoom, approach to +{PULSE_HIGH * 1e3:g} mm")
     handles.append(band)
-    labels.append("target +/- 1 mm")
+    labels.append(f"target +/- {band_mm:g} mm")
     fig.legend(handles, labels, loc="outside upper center", ncol=6, fontsize="small")
     fs.save(fig, "pulse_response",
             "Pulse response, PID (Table 4) against the RBF-tuned PID (Table 5), both presets, "
-            "with a zoom on the approach to +90 mm after the edge at 22 s (cf. Fig. 22). "
+            f"with a zoom on the approach to +{PULSE_HIGH * 1e3:g} mm after the edge at "
+            f"{pulse_edges()[2]:g} s (cf. Fig. 22). "
             "Dotted: the fixed PID at the RBF's final gains. Shaded: RBF loop at the end stop.")
 
 
@@ -131,7 +147,8 @@ def _fig_sine_response(fs, allruns):
             w = (res.t >= t_tr - 3.0) & (res.t <= t_tr + 3.0)
             az.plot(res.t[w], res.y[w] * 1e3, **kw)
         ax.set(xlabel="time [s]", ylabel="position y [mm]", xlim=(0, T_END),
-               title=f"{preset} preset: sine response, 90 mm, 0.5 rad/s (cf. Fig. 25)")
+               title=f"{preset} preset: sine response, {SINE.settings['amplitude'] * 1e3:g} mm, "
+                     f"{SINE.settings['omega']:g} rad/s (cf. Fig. 25)")
         if i == 0:
             handles, labels = ax.get_legend_handles_labels()
         az.set(xlim=(t_tr - 3.0, t_tr + 3.0), ylim=(-100, -70), xlabel="time [s]",
@@ -139,7 +156,8 @@ def _fig_sine_response(fs, allruns):
     fig.legend(handles, labels, loc="outside upper center", ncol=5, fontsize="small")
     fs.save(fig, "sine_response",
             "Sine response (Table 6): RBF-tuned PID against the PID with the same initial gains "
-            "(Kp 30, the fair comparison) and against Table 4's PID (Kp 8), both presets; "
+            f"(Kp {KP6:g}, the fair comparison) and against Table 4's PID (Kp {KP4:g}), both "
+            "presets; "
             "dotted: the fixed PID at the RBF's final gains (cf. Fig. 25).")
 
 
@@ -192,7 +210,7 @@ def _fig_frozen(fs, frozen, pid_refs):
         for ref_name, ls in (("pulse", "--"), ("sine", "-.")):
             m = pid_refs[preset][ref_name]
             axs[0, j].axhline(m.pm, color="k", ls=ls, lw=0.8,
-                              label=f"fixed PID ({'Table 4' if ref_name == 'pulse' else 'Kp 30'})")
+                              label=f"fixed PID ({'Table 4' if ref_name == 'pulse' else f'Kp {KP6:g}'})")
             axs[1, j].axhline(m.gm_db, color="k", ls=ls, lw=0.8)
         axs[0, j].set(ylabel="phase margin [deg]",
                       title=f"{preset} preset: margins with the RBF gains frozen every "
@@ -204,7 +222,8 @@ def _fig_frozen(fs, frozen, pid_refs):
     # line styles the linearization point and the fixed PIDs, the bands the end stop
     fig.legend(handles=frozen_key(fig), loc="outside lower center", ncol=4, fontsize="small")
     fs.save(fig, "frozen_margins",
-            "Frozen-gain stability of the RBF-tuned PID: every 100 ms its gains are frozen into "
+            f"Frozen-gain stability of the RBF-tuned PID: every {GAIN_DT * 1e3:g} ms its gains "
+            "are frozen into "
             "an incremental PID around the linearized plant (mid-stroke: solid; nearest rest "
             "point to the current position and valve side: dotted). Phase margin (top), gain "
             "margin (middle), Ki (bottom); black lines: the fixed PIDs; shaded: end stop.")
@@ -213,8 +232,7 @@ def _fig_frozen(fs, frozen, pid_refs):
 def _fig_long(fs, long):
     fig, axs = plt.subplots(3, 2, figsize=(12, 9), sharex=True)
     for j, preset in enumerate(PRESETS):
-        for i, (ref_name, pid_label) in enumerate((("pulse", "PID, Table 4"),
-                                                   ("sine", "PID, Kp 30 (Table 6 start)"))):
+        for i, (ref_name, pid_label) in enumerate((("pulse", PID4), ("sine", PID6))):
             d = long[preset][ref_name]
             ax = axs[i, j]
             tc = d["t_end"] - WINDOW / 2
@@ -228,8 +246,9 @@ def _fig_long(fs, long):
                 ax2.set_ylim(0, 100)
                 ax2.grid(False)
                 ax2.legend(fontsize="small", loc="upper right", bbox_to_anchor=(1.0, 0.88))
-            ax.set(ylabel="IAE per 40 s window [mm s]", ylim=(0, None),
-                   title=f"{preset} preset, {ref_name}: IAE per 40 s over {T_LONG:.0f} s")
+            ax.set(ylabel=f"IAE per {WINDOW:g} s window [mm s]", ylim=(0, None),
+                   title=f"{preset} preset, {ref_name}: IAE per {WINDOW:g} s over "
+                         f"{T_LONG:.0f} s")
             top = max(d["iae_pid"].max(), d["iae_rbf"].max()) * 1e3
             ax.set_ylim(0, 1.45 * top)
             ax.legend(fontsize="small", loc="upper left", ncol=2)
@@ -239,7 +258,8 @@ def _fig_long(fs, long):
                       title=f"{preset}: phase margin of the frozen-gain loop (mid-stroke)")
         axs[2, j].legend(fontsize="small")
     fs.save(fig, "long_run",
-            f"Long runs ({T_LONG:.0f} s): the RBF-tuned PID's IAE per 40 s window against the "
+            f"Long runs ({T_LONG:.0f} s): the RBF-tuned PID's IAE per {WINDOW:g} s window "
+            "against the "
             "fixed PID's, the share of each window the RBF loop spends at the end stop (pulse), "
             "and the phase margin of its frozen-gain loop at the end of each window.")
 
@@ -252,20 +272,20 @@ def _fig_robust(fs, robust):
     for j, preset in enumerate(PRESETS):
         rows = [r for r in robust if r["preset"] == preset]
         for i, (ref_name, pid_label, rbf_label) in enumerate(
-                (("pulse", "PID, Table 4", "RBF-tuned PID, Table 5"),
-                 ("sine", "PID, Kp 30 (Table 6 start)", "RBF-tuned PID, Table 6"))):
+                (("pulse", PID4, "RBF-tuned PID, Table 5"),
+                 ("sine", PID6, "RBF-tuned PID, Table 6"))):
             ax = axs[i, j]
             ax.bar(x - 0.2, [r[f"{ref_name}_pid_iae_mm_s"] for r in rows], 0.4,
                    color=OKABE_ITO["blue"], label=pid_label)
             ax.bar(x + 0.2, [r[f"{ref_name}_rbf_iae_mm_s"] for r in rows], 0.4,
                    color=OKABE_ITO["vermillion"], label=rbf_label)
             ax.set_xticks(x, labels, rotation=30, ha="right", fontsize="small")
-            ax.set(ylabel="IAE over 40 s [mm s]",
+            ax.set(ylabel=f"IAE over {T_END:g} s [mm s]",
                    title=f"{preset} preset, {ref_name}: IAE under parameter changes")
             ax.legend(fontsize="small")
     fs.save(fig, "robustness",
             "Robustness: IAE of the PID and the RBF-tuned PID with mass, C and Ps each moved "
-            "by -20 % and +20 % (operating point recomputed), pulse (top) and sine (bottom), "
+            f"by {_moves()} (operating point recomputed), pulse (top) and sine (bottom), "
             "both presets.")
 
 
@@ -273,11 +293,11 @@ def _fig_noise(fs, clean, noisy):
     fig, axs = plt.subplots(2, 2, figsize=(12, 7))
     for j, preset in enumerate(PRESETS):
         res_c = clean[preset]["sine"]["rbf6"]
-        res_n, gains = noisy[preset][("sine", "rbf6", "N(0, 0.1 mm)")]
+        res_n, gains = noisy[preset][("sine", "rbf6", NOISE)]
         sel = (res_c.t >= 20.0) & (res_c.t <= 21.0)
         ax = axs[0, j]
         ax.plot(res_n.t[sel], res_n.u[sel], color=OKABE_ITO["orange"], lw=0.8,
-                label="with noise N(0, 0.1 mm) on y")
+                label=f"with noise {NOISE} on y")
         ax.plot(res_c.t[sel], res_c.u[sel], color=COLORS["rbf5"], lw=1.4, label="noise-free")
         ax.set(xlabel="time [s]", ylabel="valve command u [V]",
                title=f"{preset}: RBF-tuned PID (Table 6) on the sine, command over 1 s")
@@ -288,7 +308,7 @@ def _fig_noise(fs, clean, noisy):
         ax.plot(thin(res_n.t), thin(gains[:, 1]), color=OKABE_ITO["orange"], ls="--",
                     label="Ki, sine, with noise")
         rc = clean[preset]["pulse"]["rbf5"]
-        rn, gn = noisy[preset][("pulse", "rbf5", "N(0, 0.1 mm)")]
+        rn, gn = noisy[preset][("pulse", "rbf5", NOISE)]
         ax.plot(thin(rc.t), thin(rc.internals["ki"]), color=OKABE_ITO["black"],
                     label="Ki, pulse, noise-free")
         ax.plot(thin(rn.t), thin(gn[:, 1]), color=OKABE_ITO["sky blue"], ls="--",
@@ -299,7 +319,7 @@ def _fig_noise(fs, clean, noisy):
                title=f"{preset}: Ki of the RBF-tuned PID with and without noise")
         ax.legend(fontsize="small")
     fs.save(fig, "noise",
-            "Measurement noise N(0, 0.1 mm) on the fed-back position: the RBF-tuned PID's "
+            f"Measurement noise {NOISE} on the fed-back position: the RBF-tuned PID's "
             "command (top, 1 s of the sine run) and its Ki with and without noise (bottom; "
             "symmetric log scale: logarithmic above 1e-5, linear down to 0, where Ki is "
             "clipped).")

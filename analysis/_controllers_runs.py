@@ -31,16 +31,39 @@ WINDOW = 40.0
 #: Measurement noise std [m] and its seed.
 NOISE_STD = 1e-4
 NOISE_SEED = 20240505
-#: Robustness variants: (label, field, factor).
-VARIANTS = (("nominal", None, 1.0), ("mass -20 %", "mass", 0.8), ("mass +20 %", "mass", 1.2),
-            ("C -20 %", "C", 0.8), ("C +20 %", "C", 1.2), ("Ps -20 %", "Ps", 0.8),
-            ("Ps +20 %", "Ps", 1.2))
+#: The Gaussian noise case's label (its key among the noise runs).
+NOISE = f"N(0, {NOISE_STD * 1e3:g} mm)"
+#: Robustness: each parameter moved by -MOVE and +MOVE (a fraction); the variants as
+#: (label, field, factor).
+MOVE = 0.2
+VARIANTS = (("nominal", None, 1.0),) + tuple(
+    (f"{name} {100 * (k - 1):+.0f} %", name, k) for name in ("mass", "C", "Ps")
+    for k in (1.0 - MOVE, 1.0 + MOVE))
+#: The references of the two comparisons (Sections 5.1 and 5.2 of the paper), whose settings
+#: the captions and headers quote.
+PULSE = wb.reference.pulse()
+SINE = wb.reference.sine()
+#: The pulse's upper level [m].
+PULSE_HIGH = PULSE.settings["amplitude"] + PULSE.settings["bias"]
+#: Kp of Table 4's and Table 6's PIDs [V/m], which the labels quote.
+KP4 = wb.IncrementalPID.table4().kp
+KP6 = wb.IncrementalPID.table6().kp
+#: The share of a segment (or run) over which the steady-state error is taken (the default of
+#: workbench.metrics).
+SS_FRACTION = metrics.TrackingMetrics.ss_fraction
+
+
+def pulse_edges():
+    """The times [s] of the pulse's edges over a run of T_END."""
+    t = np.arange(round(T_END / TS)) * TS
+    return t[metrics.find_edges(PULSE(t))]
+
 
 LABELS = {
-    "pid4": "PID, Table 4 (Kp 8)",
+    "pid4": f"PID, Table 4 (Kp {KP4:g})",
     "rbf5": "RBF-tuned PID, Table 5",
     "pid_rbf5_end": "PID at the RBF's final gains",
-    "pid6": "PID, Table 6 gains (Kp 30)",
+    "pid6": f"PID, Table 6 gains (Kp {KP6:g})",
     "rbf6": "RBF-tuned PID, Table 6",
     "pid_rbf6_end": "PID at the RBF's final gains",
 }
@@ -250,7 +273,7 @@ def _robust_rows(preset):
 
 
 def _noise_rows(preset):
-    """Noise runs of one preset: N(0, 0.1 mm) for all four controllers, and the rig's sensor
+    """Noise runs of one preset: N(0, NOISE_STD) for all four controllers, and the rig's sensor
     chain (:class:`workbench.estimation.SensorModel` defaults) for the two RBF-tuned PIDs."""
     from workbench.estimation import SensorModel
 
@@ -260,9 +283,9 @@ def _noise_rows(preset):
     sensor = SensorModel()
     # white noise alone: the sensor model with a code width of 5e-12 m (32 bits), no bow
     gauss = SensorModel(noise_std=NOISE_STD, bits=32)
-    cases = [("pulse", "pid4", "N(0, 0.1 mm)"), ("pulse", "rbf5", "N(0, 0.1 mm)"),
-             ("pulse", "rbf5", "sensor model"), ("sine", "pid6", "N(0, 0.1 mm)"),
-             ("sine", "rbf6", "N(0, 0.1 mm)"), ("sine", "rbf6", "sensor model")]
+    cases = [("pulse", "pid4", NOISE), ("pulse", "rbf5", NOISE),
+             ("pulse", "rbf5", "sensor model"), ("sine", "pid6", NOISE),
+             ("sine", "rbf6", NOISE), ("sine", "rbf6", "sensor model")]
     ctrl = dict(pid4=wb.IncrementalPID.table4, rbf5=wb.RBFTunedPID.table5,
                 pid6=wb.IncrementalPID.table6, rbf6=wb.RBFTunedPID.table6)
     for ref_name, key, noise in cases:

@@ -14,8 +14,8 @@ from workbench.simulate.sensors import SensorModel
 
 from ._common import require
 
-from ._controllers_runs import (BAND, NOISE_STD, PRESETS, T_END, T_LONG, TS, WINDOW,
-                                _final_gains, _intervals, _sine_windows)
+from ._controllers_runs import (BAND, MOVE, NOISE, NOISE_STD, PRESETS, T_END, T_LONG, TS,
+                                WINDOW, _final_gains, _intervals, _sine_windows)
 
 _WORDS = {1: "one", 2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven",
           8: "eight", 9: "nine", 10: "ten"}
@@ -46,14 +46,14 @@ def _robust_text(robust, frozen, sens):
         eff = []
         for name in ("mass", "C", "Ps"):
             for ref_name in ("pulse", "sine"):
-                ch = [100 * abs(rows[f"{name} {sg}20 %"][f"{ref_name}_{tag}_iae_mm_s"]
+                ch = [100 * abs(rows[f"{name} {sg}{100 * MOVE:.0f} %"][f"{ref_name}_{tag}_iae_mm_s"]
                                 / nom[f"{ref_name}_{tag}_iae_mm_s"] - 1)
                       for sg in ("-", "+") for tag in ("pid", "rbf")]
                 eff.append((name, ref_name, max(ch)))
         by = {n: max(e for nn, _, e in eff if nn == n) for n in ("mass", "C", "Ps")}
         ratios = [r[f"{ref_name}_ratio"] for r in rows.values() for ref_name in ("pulse", "sine")]
         parts.append(
-            f"{preset}: the largest IAE change from a 20 % move is {by['mass']:.2f} % for the "
+            f"{preset}: the largest IAE change from a {100 * MOVE:g} % move is {by['mass']:.2f} % for the "
             f"mass, {by['C']:.1f} % for C and {by['Ps']:.1f} % for Ps; the RBF/PID IAE ratio "
             f"stays between {min(ratios):.2f} and {max(ratios):.2f} over all variants "
             f"({'the RBF loop is ahead in every one' if max(ratios) < 1 else 'not always < 1'}).")
@@ -264,12 +264,10 @@ def _headline(facts, noise_rows, sens, long):
     lc, lp = long["consistent"], long["paper"]
     paper_rbf_worse = lp["pulse"]["iae_rbf"][-1] > lp["pulse"]["iae_pid"][-1]
     never_c = [f"{t:.0f} s" for t, v in zip(pc["edge_times"], pc["rise_pid"]) if math.isnan(v)]
-    n_c, n_p = nz[("consistent", "sine", "rbf6", "N(0, 0.1 mm)")], nz[("paper", "sine", "rbf6",
-                                                                       "N(0, 0.1 mm)")]
-    q_c, q_p = nz[("consistent", "sine", "pid6", "N(0, 0.1 mm)")], nz[("paper", "sine", "pid6",
-                                                                      "N(0, 0.1 mm)")]
+    n_c, n_p = nz[("consistent", "sine", "rbf6", NOISE)], nz[("paper", "sine", "rbf6", NOISE)]
+    q_c, q_p = nz[("consistent", "sine", "pid6", NOISE)], nz[("paper", "sine", "pid6", NOISE)]
     s_c = nz[("consistent", "sine", "rbf6", "sensor model")]
-    pn_c = nz[("consistent", "pulse", "rbf5", "N(0, 0.1 mm)")]
+    pn_c = nz[("consistent", "pulse", "rbf5", NOISE)]
     sm = SensorModel()                       # the "sensor model" noise rows' sensor chain
     t4, t6 = wb.IncrementalPID.table4(), wb.IncrementalPID.table6()
     text = [

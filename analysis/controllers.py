@@ -43,13 +43,17 @@ from workbench.simulate.sensors import SensorModel
 
 from ._controllers_figs import (DECIMATE, thin, _fig_errors, _fig_frozen, _fig_gains, _fig_long,
                                 _fig_noise, _fig_pulse_response, _fig_robust, _fig_sine_response)
-from ._controllers_runs import (BAND, COLORS, GAIN_DT, GREY, LABELS, NOISE_SEED, NOISE_STD,
-                                PRESETS, PULSE_COLS, SINE_COLORS, SINE_COLS, SINE_PERIOD, T_END,
-                                T_LONG, TS, VARIANTS, WINDOW, Y_GRID, _long_runs,
+from ._controllers_runs import (BAND, COLORS, GAIN_DT, GREY, KP4, KP6, LABELS, MOVE,
+                                NOISE_SEED, NOISE_STD, PRESETS, PULSE, PULSE_COLS, SINE,
+                                SINE_COLORS, SINE_COLS, SINE_PERIOD, SS_FRACTION, T_END,
+                                T_LONG, TS, VARIANTS, WINDOW, Y_GRID, _long_runs, pulse_edges,
                                 _md_table, _noise_rows, _pulse_rows, _robust_rows, _run_all,
                                 _sine_rows)
-from ._common import rounded, upper_decade
+from ._common import require, rounded, upper_decade
 from ._controllers_text import _headline, _pulse_facts, _robust_text, _sine_facts, _verdict
+
+#: The settling band as the column names write it ("1 mm").
+_BD = f"{BAND * 1e3:g} mm"
 
 TITLE = "PID against the RBF-tuned PID on the nonlinear model (the paper's Figs. 22-26)"
 
@@ -64,17 +68,21 @@ def _metrics_tables(fs, allruns):
     """The pulse (per edge) and sine metrics: their CSVs written, their Markdown tables."""
     pulse_rows = [r for p in PRESETS for r in _pulse_rows(p, allruns[p]["pulse"])]
     sine_rows = [r for p in PRESETS for r in _sine_rows(p, allruns[p]["sine"])]
+    edges = pulse_edges()
+    seg = PULSE.settings["period"] * PULSE.settings["width"] / 100.0   # a level's length [s]
     fs.rows_csv("metrics_pulse.csv", pulse_rows, digits=6, header=(
-        "Pulse (Section 5.1), per edge and overall (mean over the 4 edges for the "
-        f"step metrics; 'start' is t = 0-2 s from y = 0)\nband {BAND * 1e3:g} mm; ss_error = mean "
-        "|e| over the last 20 % (2 s) of the segment; NaN = never reached"))
+        f"Pulse (Section 5.1), per edge and overall (mean over the {len(edges)} edges for the "
+        f"step metrics; 'start' is t = 0-{edges[0]:g} s from y = 0)\nband {BAND * 1e3:g} mm; "
+        f"ss_error = mean |e| over the last {100 * SS_FRACTION:g} % ({SS_FRACTION * seg:g} s) "
+        "of the segment; NaN = never reached"))
     fs.rows_csv("metrics_sine.csv", sine_rows, digits=6, header=(
-        f"Sine 90 mm, omega 0.5 rad/s (period {SINE_PERIOD:.4f} s), {T_END:g} s\n"
+        f"Sine {SINE.settings['amplitude'] * 1e3:g} mm, omega {SINE.settings['omega']:g} rad/s "
+        f"(period {SINE_PERIOD:.4f} s), {T_END:g} s\n"
         "rms_periodN: RMS error over the N-th whole period; ss_error = mean |e| over "
-        "the last 8 s"))
+        f"the last {SS_FRACTION * T_END:g} s"))
     pcols = ["preset", "controller", "segment"] + [c for c, _, _ in PULSE_COLS[1:]]
     pnames = ["preset", "controller", "segment", "edge [s]", "y at edge [mm]", "target [mm]",
-              "rise 10-90 % [s]", "to 1 mm [s]", "settled 1 mm [s]", "overshoot [mm]",
+              "rise 10-90 % [s]", f"to {_BD} [s]", f"settled {_BD} [s]", "overshoot [mm]",
               "ss error [mm]", "IAE [mm s]", "ITAE [mm s^2]", "RMS [mm]"]
     scols = ["preset", "controller"] + SINE_COLS
     snames = ["preset", "controller", "IAE [mm s]", "ITAE [mm s^2]", "RMS [mm]", "max |e| [mm]",
@@ -132,18 +140,23 @@ def _frozen_and_long(fs, allruns):
 
 
 def _robustness_table(fs):
-    """One parameter moved by 20 %: the rows (robustness.csv written) and the Markdown table."""
+    """One parameter moved by MOVE: the rows (robustness.csv written) and the Markdown
+    table."""
     robust = [r for p in PRESETS for r in _robust_rows(p)]
+    ps = sorted({wb.ServoParams.preset(p).Ps for p in PRESETS})
+    require("controllers", len(ps) == 1, "the presets' supply pressures differ: say both in the header")
+    moved = ", ".join(f"x{k:g} = {ps[0] * k / 1e3:.0f} kPa abs"
+                      for _, field, k in VARIANTS if field == "Ps")
     fs.rows_csv("robustness.csv", robust, digits=6, header=(
-        "PID vs RBF-tuned PID with one parameter moved; IAE over 40 s [mm s]; "
+        f"PID vs RBF-tuned PID with one parameter moved; IAE over {T_END:g} s [mm s]; "
         "pulse: Table 4 vs Table 5, sine: Table 6 gains vs Table 6 RBF\nPs is the "
-        "absolute supply pressure as stored (x0.8 = 481 kPa abs, x1.2 = 722 kPa abs)"))
+        f"absolute supply pressure as stored ({moved})"))
     rcols = ["preset", "variant", "pulse_pid_iae_mm_s", "pulse_rbf_iae_mm_s", "pulse_ratio",
              "pulse_pid_edges_1mm", "pulse_rbf_edges_1mm", "pulse_rbf_endstop_pct",
              "sine_pid_iae_mm_s", "sine_rbf_iae_mm_s", "sine_ratio", "sine_pid_rms_p3_mm",
              "sine_rbf_rms_p3_mm"]
     rnames = ["preset", "variant", "pulse IAE PID", "pulse IAE RBF", "RBF/PID",
-              "PID edges to 1 mm", "RBF edges to 1 mm", "RBF at end stop [%]", "sine IAE PID",
+              f"PID edges to {_BD}", f"RBF edges to {_BD}", "RBF at end stop [%]", "sine IAE PID",
               "sine IAE RBF", "RBF/PID", "sine RMS p3 PID [mm]", "sine RMS p3 RBF [mm]"]
     md_robust = _md_table(robust, rcols, rnames)
     return robust, md_robust
@@ -163,7 +176,7 @@ def _noise_table(fs):
     ncols = ["preset", "reference", "controller", "noise", "iae_mm_s", "rms_mm", "du_rms_mV",
              "edges_1mm", "endstop_pct", "ki_end", "jac_pos_pct", "jac_median"]
     nnames = ["preset", "reference", "controller", "noise on y", "IAE [mm s]", "RMS [mm]",
-              "RMS du per sample [mV]", "edges to 1 mm", "end stop [%]", "final Ki",
+              "RMS du per sample [mV]", f"edges to {_BD}", "end stop [%]", "final Ki",
               "J > 0 [% of samples]", "median J [m/V]"]
     md_noise = _md_table(noise_rows, ncols, nnames, nd=3)
     return noise_rows, noise_runs, md_noise
@@ -181,7 +194,8 @@ def _figures(fs, allruns, frozen, pid_refs, long, robust, noise_runs):
     _fig_sine_response(fs, allruns)
     _fig_errors(fs, allruns, "sine", ("pid6", "pid4", "rbf6", "pid_rbf6_end"), "sine_error",
                 "Tracking error on the sine: RBF-tuned PID (Table 6) against the PID with the "
-                "same initial gains (Kp 30) and Table 4's PID (Kp 8), both presets (the paper "
+                f"same initial gains (Kp {KP6:g}) and Table 4's PID (Kp {KP4:g}), both presets "
+                "(the paper "
                 "shows no sine error figure).", None, SINE_COLORS)
     _fig_gains(fs, allruns, "sine", "rbf6", "sine_gains",
                "Gains of the RBF-tuned PID on the sine, both presets (cf. Fig. 26): Ki grows by "
@@ -259,7 +273,8 @@ def build(fs) -> None:
     fs.sections += [headline] + verdicts
     fs.sections.append("## Metrics, pulse (per edge)\n\n" + md_pulse)
     fs.sections.append("## Metrics, sine\n\n" + md_sine)
-    fs.sections.append("## Robustness: one parameter moved by 20 %\n\nIAE over 40 s [mm s]; "
+    fs.sections.append(f"## Robustness: one parameter moved by {100 * MOVE:g} %\n\n"
+                       f"IAE over {T_END:g} s [mm s]; "
                        "the operating point is recomputed for each variant. "
                        + _robust_text(robust, frozen, sens) + "\n\n" + md_robust)
     fs.sections.append(
