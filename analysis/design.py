@@ -24,6 +24,7 @@ import workbench as wb
 from workbench import metrics, plotting
 from workbench.controllers import registry
 from workbench.design import loop_analysis
+from workbench.design.loop import GM_MIN_DB, PM_MIN_DEG, Y0_DEFAULT
 from workbench.design.benchmark import (BANDS, NOISY_BAND, SINE_WINDOW, TARGETS, benchmark,
                                         relative_targets_rows, targets)
 from workbench.linear.loop import gm_cell
@@ -108,7 +109,8 @@ def _pulse_table(bench, preset, sensor):
                        "yes" if r["touches_stop"] else "no", f"{r['tv']:.0f}"])
     head = (["controller", "IAE [mm s]", "rise 10-90 % per edge [s]"]
             + [f"to {b * 1e3:g} mm per edge [s]" for b in shown]
-            + [f"stays within {band * 1e3:g} mm from 1 s?", "worst abs(e) from 1 s [mm]",
+            + [f"stays within {band * 1e3:g} mm from {TARGETS['within']:g} s?",
+               f"worst abs(e) from {TARGETS['within']:g} s [mm]",
                "ss error, worst [mm]", "overshoot, worst [mm]", "end-stop contact [s]",
                "touches a stop?", "valve TV [V]"])
     return _md(head, rows)
@@ -193,11 +195,13 @@ def _margins_table(ms):
                      "/".join(_f(p, 1, 1) for p in la.pm),
                      "/".join(_f(w, 1, 0) for w in la.w_gc),
                      _f(max(la.max_pole), 1, 8), "yes" if la.meets() else "NO"])
-    table = _md(["controller", "GM at -90/0/+90 mm [dB]", "PM [deg]", "crossover [rad/s]",
-                 "largest closed-loop pole [-]", "GM >= 6 dB, PM >= 45 deg?"], rows)
+    table = _md(["controller", f"GM at {_y0s('/')} mm [dB]", "PM [deg]", "crossover [rad/s]",
+                 "largest closed-loop pole [-]",
+                 f"GM >= {GM_MIN_DB:g} dB, PM >= {PM_MIN_DEG:g} deg?"], rows)
     if any(g < 0 for la in ms.values() for g in la.gm_db):
         table += ("\n\n(lower): a lower gain margin, the gain *decrease* the loop tolerates "
-                  "(the loop is conditionally stable there: |GM| >= 6 dB is the criterion "
+                  f"(the loop is conditionally stable there: |GM| >= {GM_MIN_DB:g} dB is the "
+                  "criterion "
                   "both ways).")
     return table
 
@@ -244,6 +248,15 @@ def _multiples(names, columns, size=MULTIPLES_SIZE):
     return fig, axs
 
 
+#: The bands of the edge figure [m]: the coarse one, the noisy sensor's and the fine one.
+EDGE_BANDS = (BANDS[0], NOISY_BAND, TARGETS["fine_ideal"])
+
+
+def _y0s(sep):
+    """The linearization positions of the margins [mm] as text ("-90/0/+90")."""
+    return sep.join(f"{y * 1e3:+.0f}" if y else "0" for y in Y0_DEFAULT)
+
+
 def _bands(ax, bands):
     """The bands [m] as dashed lines, each labelled inside the axes at its right end [mm]
     (the smallest under its line, the others over theirs)."""
@@ -287,8 +300,8 @@ def _fig_pulse(fs, bench, preset):
                Line2D([], [], color="0.3", lw=0.8, label="Pa (solid, pressure column)"),
                Line2D([], [], color="0.3", lw=0.8, ls=":", label="Pb (dotted)")]
     fig.legend(handles=handles, loc="outside lower center", ncol=3)
-    fig.suptitle(f"Pulse, {preset} preset, ideal sensors: one row per controller (bands 1 mm "
-                 "and 0.05 mm dashed)")
+    fig.suptitle(f"Pulse, {preset} preset, ideal sensors: one row per controller (bands "
+                 f"{BANDS[0] * 1e3:g} mm and {BANDS[-1] * 1e3:g} mm dashed)")
     fs.save(fig, f"pulse_{preset}", f"Pulse, {preset} preset: position, error (log), valve "
             "command, chamber pressures, one row per controller", svg=False)
 
@@ -321,7 +334,7 @@ def _fig_edge(fs, bench, preset):
             if sensor == "ideal":
                 axs[i, 1].plot(t, res.u[k0:k1], color=c, lw=0.8)
                 axs[i, 2].plot(t, area * (res.pa[k0:k1] - res.pb[k0:k1]), color=c, lw=0.9)
-        _bands(axs[i, 0], (1e-3, NOISY_BAND, 5e-5))
+        _bands(axs[i, 0], EDGE_BANDS)
         for a in axs[i]:
             a.axvline(TARGETS["within"], color="k", lw=0.8)
             if abs(t_rel - TARGETS["within"]) > 1e-3:
@@ -335,16 +348,19 @@ def _fig_edge(fs, bench, preset):
                Line2D([], [], color="0.3", lw=0.9, ls=":", label="noisy sensor (|e| only)"),
                Line2D([], [], color="k", lw=0.8,
                       label=f"{TARGETS['within']:g} s after the edge: the band must hold from "
-                            "here" + (f" (both target sets: the relative set's max(1 s, valve "
-                                      f"arrival {lim.arrival_time:.3f} s + 0.5 s) is 1 s here)"
+                            "here" + (f" (both target sets: the relative set's "
+                                      f"max({R['within']:g} s, valve arrival "
+                                      f"{lim.arrival_time:.3f} s + {R['after_arrival']:g} s) "
+                                      f"is {TARGETS['within']:g} s here)"
                                       if same else " (absolute set)"))]
     if not same:
         handles.append(Line2D([], [], color="k", lw=0.8, ls="-.",
                               label=f"{t_rel:.3f} s: the relative set's start (valve arrival "
-                                    "+ 0.5 s)"))
+                                    f"+ {R['after_arrival']:g} s)"))
     fig.legend(handles=handles, loc="outside lower center", ncol=2)
     fig.suptitle(f"The {ZOOM_EDGE:g} s edge, {preset} preset: error of the true position, "
-                 "command, pressure force; one row per design (bands 1, 0.1, 0.05 mm dashed)")
+                 "command, pressure force; one row per design (bands "
+                 + ", ".join(f"{b * 1e3:g}" for b in EDGE_BANDS) + " mm dashed)")
     fs.save(fig, f"pulse_edge_{preset}", f"Pulse edge at {ZOOM_EDGE:g} s, {preset} preset: "
             "error (log) with ideal and noisy sensor, command, pressure force, one row per "
             "design")
@@ -375,7 +391,7 @@ def _fig_sine(fs, bench, preset):
                         Line2D([], [], color="k", lw=0.6, label="the second period (the sine "
                                "target's window)")], loc="outside lower center", ncol=2)
     fig.suptitle(f"Sine (Table 6), {preset} preset, ideal sensors: one row per controller "
-                 "(the 1 mm target dashed)")
+                 f"(the {TARGETS['sine'] * 1e3:g} mm target dashed)")
     fs.save(fig, f"sine_{preset}", f"Sine, {preset} preset: position, error (log), command, "
             "one row per controller")
 
@@ -383,7 +399,7 @@ def _fig_sine(fs, bench, preset):
 def _fig_limit(fs, bench, open_loop):
     fig, ax = plt.subplots(figsize=SIZES["single"])
     ax.plot(open_loop.t, open_loop.y * 1e3, "k", lw=2, label=f"full valve ({U_MAX:g} V) from "
-            "rest at -90 mm, open loop")
+            f"rest at {open_loop.y[0] * 1e3:+.0f} mm, open loop")
     for n in designed():
         res = bench.runs[(n, "consistent", "pulse", "ideal")]
         k0, k1 = _sample(res, ZOOM_EDGE), _sample(res, ZOOM_EDGE + 1.0)
@@ -442,7 +458,8 @@ def _relative_finding(tg, tg_paper, rel, bound):
         rr = rel["paper"][0]
         text += (", where " + "; ".join(
             f"{_names([n])}, which meets every absolute target there, rises "
-            f"{rr[n][0]:.2f} x slower than its valve allows (the 0.4 s target hid that)"
+            f"{rr[n][0]:.2f} x slower than its valve allows (the {TARGETS['rise']:g} s target hid "
+            "that)"
             for n in lost if not rr[n][1]) + ".")
     else:
         text += "."
@@ -567,17 +584,21 @@ def build(fs) -> None:
                        "for the consistent preset)\n\n" + sets
                        + _targets_table(tg_paper, rel["paper"]))
     fs.sections.append("## Frozen-gain margins at the plant input, consistent preset\n\n"
-                       "Plant linearized at y0 = -90, 0, +90 mm (viscous friction only), "
+                       f"Plant linearized at y0 = {_y0s(', ')} mm (viscous friction only), "
                        "loop broken at u; the sliding mode linearised at rest "
                        "(`SlidingMode.linear_part`).\n\n" + _margins_table(ms))
+    within = f"{TARGETS['within']:g}"
     for preset in PRESETS:
+        res = bench.runs[(next(iter(designed())), preset, "pulse", "ideal")]
+        edges = "/".join(f"{t:g}" for t in res.t[metrics.find_edges(res.r)])
         for sensor in ("ideal", "noisy"):
             what = "ideal sensors" if sensor == "ideal" else \
                 f"default noisy position sensor (Sensors.noisy({SEED}))"
             fs.sections.append(
-                f"## Pulse, {preset} preset, {what}\n\nPer-edge values at the edges 2/12/22/32 s; "
-                "'(late)' marks an edge whose error entered the band only after 1 s, '(left)' "
-                "one whose error left it again after 1 s, 'never' one that never entered it. "
+                f"## Pulse, {preset} preset, {what}\n\nPer-edge values at the edges "
+                f"{edges} s; '(late)' marks an edge whose error entered the band only after "
+                f"{within} s, '(left)' one whose error left it again after {within} s, 'never' "
+                "one that never entered it. "
                 "Errors are of the true position.\n\n" + _pulse_table(bench, preset, sensor))
             fs.sections.append(f"## Sine, {preset} preset, {what}\n\n"
                                + _sine_table(bench, preset, sensor))
