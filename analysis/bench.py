@@ -36,6 +36,7 @@ Run alone with ``python -m analysis bench`` (or ``python analysis/bench.py --rep
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import subprocess
@@ -523,7 +524,8 @@ def _fig_scaling(fs, sc):
     axs[0].set_title("throughput")
     axs[1].set_title("speed-up over the serial loop")
     fig.legend(*_handles(axs), loc="outside lower center", ncol=5)
-    fig.suptitle("Ensembles of 40 s pulse runs (metrics only) on the 2-core build machine: "
+    fig.suptitle(f"Ensembles of {T_END:g} s pulse runs (metrics only) on the 2-core build "
+                 "machine: "
                  "threads, worker processes and Dask\n(medians of one build; load average "
                  f"{sc['load_before']:.1f} at the start)")
     fs.save(fig, "scaling", "Ensemble throughput and speed-up over serial on this 2-core "
@@ -591,8 +593,8 @@ def write(fs, res) -> None:
     # the run in the figure's title, the differences beside their points (the axes title
     # held four lines)
     fig.suptitle(f"Wall time of one run, three ways: {res['run']}", fontsize="medium")
-    fs.save(fig, "bench", "Wall time of the 40 s pulse run, three ways (medians; this build's "
-                          "machine load)")
+    fs.save(fig, "bench", f"Wall time of the {T_END:g} s pulse run, three ways (medians; this "
+                          "build's machine load)")
     fs.numbers.update({"ratio_b_over_a": round(res["ratio_b_over_a"], 1),
                        "ratio_c_over_a": round(res["ratio_c_over_a"], 1),
                        "a_seconds": round(res["seconds_median"]["a_wb_simulate"], 4),
@@ -614,7 +616,7 @@ def write(fs, res) -> None:
                            "at once (spool, wall heat exchange, lines, continuous centre, "
                            "LuGre), the run compiled and warm; the first call starts a new "
                            "interpreter, imports workbench, loads the variant's compiled model "
-                           "from the numba cache and runs the 40 s pulse.")
+                           f"from the numba cache and runs the {T_END:g} s pulse.")
     ex = res.get("export")        # (a stored bench.json from before the section has none)
     if ex is not None:
         from ._bench_export import export_report, fig_export
@@ -651,21 +653,26 @@ def write(fs, res) -> None:
         from ._bench_large import large_report
         fs.numbers["robust_tune_projected_min"] = round(lg["robust_tune"]["projected_s"] / 60, 1)
         fs.numbers["dask_large_runs_per_s"] = round(lg["dask"]["runs_per_s"], 1)
+        dk = lg["dask"]
+        n_large = f"10^{math.log10(dk['n']):.0f}" if math.log10(dk["n"]).is_integer() \
+            else f"{dk['n']}"
         fs.sections.append(
-            "## Large work: robust tuning and 10^5 runs on Dask\n\n```\n" + large_report(lg)
+            f"## Large work: robust tuning and {n_large} runs on Dask\n\n```\n" + large_report(lg)
             + "\n```\n\nThe robust tune measures the initial population and one generation "
             "of the differential evolution and projects the rest at the measured time per "
             "generation (candidates that miss the margin constraint are rejected before "
-            "they run, so a generation's cost depends on where the search is). The 10^5 runs "
-            "are short (a 2 s step) so that the measurement fits in a build; the projection "
-            "to the 40 s pulse adds the compiled loop's time of that run (measured above) to "
+            f"they run, so a generation's cost depends on where the search is). The {n_large} "
+            f"runs are short (a {dk['t_end']:g} s step) so that the measurement fits in a "
+            f"build; the projection to the {dk['pulse_t_end']:g} s pulse adds the compiled "
+            "loop's time of that run (measured above) to "
             "the per-run Python share, which does not grow with the run's length.")
     _fig_scaling(fs, sc)
     fs.numbers["scaling_speedup_1000"] = {r["engine"]: round(r["speedup"], 2)
                                           for r in sc["rows"] if r["n"] == max(SIZES)}
     fs.sections.append(
         "## Scaling: ensembles of runs (`workbench.ensemble`)\n\n```\n" + scaling_report(sc)
-        + "\n```\n\n" + _engine_text(sc) + " Projection to 10^6 runs: "
+        + "\n```\n\n" + _engine_text(sc)
+        + f" Projection to 10^{math.log10(PROJECT_RUNS):.0f} runs: "
         + sc["projection_assumes"] + ".")
 
 
