@@ -120,9 +120,23 @@ RANGES = {
     "mass": (0.3, 1.0),
     "Ps": (P0.Pe + 0.4e6, P0.Pe + 0.6e6),
 }
-RANGE_TEXT = {"C": "C +/-15 %", "Fsfmax": "Fsfmax +/-30 %", "beta": "beta +/-30 %",
-              "Fdf": "Fdf = 0.70-0.95 x Fsfmax (nominal 0.825)", "mass": "mass 0.3-1.0 kg",
-              "Ps": "Ps 0.4-0.6 MPa gauge"}
+
+
+def _range_text(name, lo, hi):
+    """How the study states the range [lo, hi] of field `name` (from RANGES)."""
+    if name == "Fdf":
+        return (f"Fdf = {lo:.2f}-{hi:.2f} x Fsfmax (nominal {P0.Fdf / P0.Fsfmax:.3g})")
+    if name == "mass":
+        return f"mass {lo:g}-{hi:.1f} kg"
+    if name == "Ps":
+        return f"Ps {(lo - P0.Pe) / 1e6:g}-{(hi - P0.Pe) / 1e6:g} MPa gauge"
+    nominal = getattr(P0, name)
+    if not math.isclose(hi / nominal - 1, 1 - lo / nominal):
+        raise ValueError(f"RANGES[{name!r}] is not symmetric about the nominal {nominal:g}")
+    return f"{name} +/-{100 * (hi / nominal - 1):.0f} %"
+
+
+RANGE_TEXT = {name: _range_text(name, *lims) for name, lims in RANGES.items()}
 #: Design targets of the design issue (workbench.design.benchmark.TARGETS): within 0.05 mm of
 #: each target from 1 s after each edge on (reached and kept), 10-90 % rise time <= 0.4 s,
 #: overshoot <= 1 mm, no end-stop contact.
@@ -143,7 +157,11 @@ REL_NAMES = (f"within {REL['band'] * 1e3:g} mm from max({REL['within']:g} s, val
 #: Every target the study reports: the absolute set, then the relative one.
 ALL_NAMES = TARGET_NAMES + REL_NAMES
 #: per_edge: the relative targets are read edge by edge against each edge's valve limit.
-OUTPUTS = Outputs(bands=(1e-3, TARGETS["band"]), per_edge=True)
+#: The coarse band [m] of the time-to-band columns (t_band_1mm_*), and how the text names it.
+COARSE = 1e-3
+COARSE_TEXT = f"{COARSE * 1e3:g} mm"
+T_COARSE = f"t_band_{band_label(COARSE)}_max_s"
+OUTPUTS = Outputs(bands=(COARSE, TARGETS["band"]), per_edge=True)
 #: The gain map: Kp [V/m] and Ki [V/m per sample], log-spaced.
 # grid values to 6 significant digits: numpy's power differs in its last bit between CPUs
 # (its AVX-512 code), and a grid value is a choice, not a result
@@ -438,11 +456,13 @@ def _never_note(ax, mc, column, what, top=False):
 
 #: The groups of the targets panel: (target name, tick label), the absolute and the relative
 #: version side by side.
-_BAR_GROUPS = ((TARGET_NAMES[0], "within 0.05 mm\nfrom 1 s"),
-               (REL_NAMES[0], "within 0.05 mm from\narrival + 0.5 s\n(relative)"),
-               (TARGET_NAMES[1], "rise\n<= 0.4 s"),
-               (REL_NAMES[1], "rise <= 1.1 x\nvalve limit\n(relative)"),
-               (TARGET_NAMES[2], "overshoot\n<= 1 mm\n(both)"),
+_BAR_GROUPS = ((TARGET_NAMES[0], f"within {TARGETS['band'] * 1e3:g} mm\n"
+                                  f"from {TARGETS['within']:g} s"),
+               (REL_NAMES[0], f"within {REL['band'] * 1e3:g} mm from\n"
+                              f"arrival + {REL['after_arrival']:g} s\n(relative)"),
+               (TARGET_NAMES[1], f"rise\n<= {TARGETS['rise']:g} s"),
+               (REL_NAMES[1], f"rise <= {REL['rise_factor']:g} x\nvalve limit\n(relative)"),
+               (TARGET_NAMES[2], f"overshoot\n<= {TARGETS['overshoot'] * 1e3:g} mm\n(both)"),
                (TARGET_NAMES[3], "no end\nstop\n(both)"),
                (TARGET_NAMES[4], "all absolute\ntargets"),
                (REL_NAMES[2], "all relative\ntargets"))
@@ -456,18 +476,18 @@ def _fig_mc(fs, mc, stats, lstat, cfg):
     for key, df in mc.items():
         label = f"{_label(key)} ({len(df)} draws)"
         _ecdf(axs[0], df["iae_m_s"] * 1e3, _color(key), label)
-        _ecdf(axs[1], df["t_band_1mm_max_s"], _color(key), label)
+        _ecdf(axs[1], df[T_COARSE], _color(key), label)
         _ecdf(axs[2], df[f"settling_{lab}_max_s"], _color(key), label)
     axs[0].set(xscale="log", xlabel=f"IAE over the {cfg['t_end']:g} s pulse [mm s]",
                ylabel="share of draws [-]", title="IAE (log scale)", ylim=(0, 1.02))
-    axs[1].set(xscale="log", xlabel="worst edge's time to within 1 mm [s]",
-               ylabel="share of draws [-]", title="time to within 1 mm (log scale)",
+    axs[1].set(xscale="log", xlabel=f"worst edge's time to within {COARSE_TEXT} [s]",
+               ylabel="share of draws [-]", title=f"time to within {COARSE_TEXT} (log scale)",
                ylim=(0, 1.02))
     for ax in axs[:2]:
         ax.xaxis.set_major_locator(mticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
         ax.xaxis.set_major_formatter(mticker.FuncFormatter(lambda v, _: f"{v:g}"))
         ax.xaxis.set_minor_formatter(mticker.NullFormatter())
-    _never_note(axs[1], mc, "t_band_1mm_max_s", "within 1 mm", top=True)
+    _never_note(axs[1], mc, T_COARSE, f"within {COARSE_TEXT}", top=True)
     _never_note(axs[2], mc, f"settling_{lab}_max_s", f"staying within {TARGETS['band'] * 1e3:g} mm")
     axs[2].axvline(TARGETS["within"], color="k", lw=0.8, ls="--")
     axs[2].set(xlabel=f"worst edge's time to stay within {TARGETS['band'] * 1e3:g} mm [s]",
@@ -503,7 +523,8 @@ def _fig_mc(fs, mc, stats, lstat, cfg):
     fs.save(fig, "mc_distributions",
             f"Monte-Carlo over {', '.join(RANGE_TEXT.values())} (the same draws for each "
             f"controller: {_draws_text(cfg)}), {cfg['t_end']:g} s pulse: IAE, the worst "
-            "edge's time to within 1 mm and to stay within 0.05 mm, and the share of draws "
+            f"edge's time to within {COARSE_TEXT} and to stay within "
+            f"{TARGETS['band'] * 1e3:g} mm, and the share of draws "
             "that meet each design target, absolute and relative to the draw's own valve "
             "limit, with the share whose valve limit allows the absolute rise time at all.")
 
@@ -634,7 +655,7 @@ def _stats(df, rel, limits):
     rng = np.random.default_rng(BOOT_SEED)
     med = np.median(iae[rng.integers(0, iae.size, size=(N_BOOT, iae.size))], axis=1) \
         if iae.size else np.array([math.nan])
-    t1 = df["t_band_1mm_max_s"].fillna(math.inf).to_numpy()      # never: after every draw
+    t1 = df[T_COARSE].fillna(math.inf).to_numpy()      # never: after every draw
     targets = {}
     flags_all = meets_targets(df) + meets_relative(rel)
     for name, flags in zip(ALL_NAMES, flags_all):
@@ -683,7 +704,8 @@ def _min_ratio(df, limits, edges):
 def _summary_table(stats):
     """The first table: per controller the IAE, the times, and every target's share."""
     head = (["controller", "draws (ok)", "median IAE [mm s] (95 %)", "IAE 5-95 % [mm s]",
-             "worst edge to 1 mm, median [s]", "an edge never within 1 mm [%]"]
+             f"worst edge to {COARSE_TEXT}, median [s]",
+             f"an edge never within {COARSE_TEXT} [%]"]
             + [f"{n} [%]" for n in TARGET_NAMES[:-1]] + ["all targets [%] (95 %)"]
             + [f"{n} [%]" for n in REL_NAMES[:-1]] + ["all relative targets [%] (95 %)"])
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -818,14 +840,14 @@ def build(fs) -> None:
     tor, rank = _tornado_rows(oat), _rank(mc)
     lab = band_label(TARGETS["band"])
     keep = ["run", "C", "Fsfmax", "beta", "Fdf_per_Fsfmax", "Fdf", "mass", "Ps", "iae_m_s",
-            "t_band_1mm_max_s", f"t_band_{lab}_max_s", f"settling_{lab}_max_s",
+            T_COARSE, f"t_band_{lab}_max_s", f"settling_{lab}_max_s",
             "rise_time_max_s", "overshoot_max_m", "endstop_time_s", "u_tv_V", "status",
             "message"]
     for key, df in mc.items():
         out = df[keep].merge(rel[key].astype({c: float for c in ("rel_rise_ok", "rel_band_ok",
                                                                   "rel_ok")}), on="run")
         wb.ensemble.save(out, fs.dir / f"mc_{key}.csv")
-    wb.ensemble.save(gmap.frame[["run", "kp", "ki", "iae_m_s", "t_band_1mm_max_s",
+    wb.ensemble.save(gmap.frame[["run", "kp", "ki", "iae_m_s", T_COARSE,
                                  "endstop_time_s", "status", "message"]], fs.dir / "gain_map.csv")
     # the lower edge is where a pole near z = 1 crosses the unit circle so slowly that its
     # magnitude's rounding moves the edge by ~3e-5 relative: the located kind of
