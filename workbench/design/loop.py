@@ -9,10 +9,7 @@ objects, the same numbers).
 Examples
 --------
 >>> import workbench as wb
->>> la = loop_analysis(wb.PositionalPID.reported())
->>> [round(g, 1) for g in la.gm_db], [round(p, 1) for p in la.pm]     # [dB], [deg]
-([23.8, 27.7, 22.9], [84.5, 83.9, 85.4])
->>> loop_analysis is wb.linear.loop_analysis
+>>> loop_analysis is wb.linear.loop_analysis      # its examples: workbench.linear.controller_loop
 True
 """
 from __future__ import annotations
