@@ -24,11 +24,17 @@ __all__ = ["shares", "worst_cases", "limit_cycles", "goal_map", "rerun", "LIMIT_
 #: half period).
 LIMIT_OPTIONS = ("stribeck", "zeroband_stop")
 LIMIT_WINDOW = 1.0
-#: The share bars: the flag of robust.judge's (a) and how the legend says it.
-_BARS = (("absolute", "absolute targets (0.05 mm from 1 s, rise 0.4 s, ...)"),
-         ("relative", "relative targets (against each draw's valve limit)"),
-         ("fine", "within 0.1 mm from 1 s after each edge"),
-         ("end", "every half period ends within 0.2 mm"))
+
+
+def _bars():
+    """The share bars: the flag of robust.judge's (a) and how the legend says it."""
+    from workbench.design.benchmark import TARGETS
+    from .robust import GOALS, WITHIN, mm
+    return (("absolute", f"absolute targets ({mm(TARGETS['fine_ideal'])} from "
+                         f"{TARGETS['within']:g} s, rise {TARGETS['rise']:g} s, ...)"),
+            ("relative", "relative targets (against each draw's valve limit)"),
+            ("fine", f"within {mm(GOALS['fine_band'])} from {WITHIN} after each edge"),
+            ("end", f"every half period ends within {mm(GOALS['end_error'])}"))
 
 
 def _dashed(name):
@@ -40,8 +46,9 @@ def shares(fs, judged, cfg, label, color):
     names = list(judged)
     fig, ax = plt.subplots(figsize=(SIZES["single"][0] + 2.0, 1.0 + 0.75 * len(names)))
     y = np.arange(len(names))[::-1]
-    h = 0.8 / len(_BARS)
-    for k, (key, text) in enumerate(_BARS):
+    bars = _bars()
+    h = 0.8 / len(bars)
+    for k, (key, text) in enumerate(bars):
         v = np.array([judged[n]["a"][key]["share"] for n in names]) * 100
         lo = np.array([judged[n]["a"][key]["lo"] for n in names]) * 100
         hi = np.array([judged[n]["a"][key]["hi"] for n in names]) * 100
@@ -51,18 +58,20 @@ def shares(fs, judged, cfg, label, color):
         for yy, vv in zip(y + (1.5 - k) * h, v):     # a zero bar is a measured 0, not a gap
             if vv == 0.0:
                 ax.text(0.6, yy, "0 %", va="center", fontsize="xx-small")
-    for goal, ls in ((95, "--"), (99, ":")):
+    from .robust import GOALS, WITHIN, mm, spread_text
+    goals = (100 * GOALS["rel_share"], 100 * GOALS["fine_share"])
+    for goal, ls in zip(goals, ("--", ":")):
         ax.axvline(goal, color="k", lw=0.8, ls=ls)
     ax.set_yticks(y, [label(n) for n in names])
     ax.set(xlim=(0, 100.5), xlabel="draws meeting the target [%]",
            title=f"Share of the {cfg['n']} draws meeting each target set ({cfg['t_end']:g} s "
-                 "pulse)\nwhiskers: 95 % bootstrap intervals; the 95 % and 99 % goals dashed "
-                 "and dotted")
+                 f"pulse)\nwhiskers: 95 % bootstrap intervals; the {goals[0]:g} % and "
+                 f"{goals[1]:g} % goals dashed and dotted")
     plotting.legend_outside(fig, ax, ncol=2)
-    fs.save(fig, "shares", f"The spread ({cfg['n']} draws: friction 0.7-1.5 x, mass 0.3-1.5 kg, "
-            "supply -20..+10 %, C +/-15 %): the share of the draws each design takes through "
-            "the absolute targets, the relative ones, 0.1 mm from 1 s after each edge and half "
-            "periods ending within 0.2 mm, with 95 % bootstrap intervals.")
+    fs.save(fig, "shares", f"The spread ({cfg['n']} draws: {spread_text()}): the share of the "
+            "draws each design takes through the absolute targets, the relative ones, "
+            f"{mm(GOALS['fine_band'])} from {WITHIN} after each edge and half periods ending "
+            f"within {mm(GOALS['end_error'])}, with 95 % bootstrap intervals.")
 
 
 def rerun(spec, i: int, controller=None):
@@ -100,11 +109,12 @@ def worst_cases(fs, runs, head, cfg, label, color, spread_spec, n_worst):
         axs[0].semilogy(thin(res.t), np.maximum(thin(np.abs(res.e)), 1e-7) * 1e3, color=color(n),
                         ls=_dashed(n), lw=1, label=text)
         axs[1].plot(thin(res.t), thin(res.u), color=color(n), ls=_dashed(n), lw=0.7)
-    for b in (1e-3, 1e-4, 5e-5):
+    for b in robust.OUTPUT_BANDS:
         axs[0].axhline(b * 1e3, color="k", lw=0.6, ls="--")
     axs[0].set(ylabel="|e| = |r - y| [mm]", ylim=(1e-4, 300),
                title="The worst draw of the spread of the best-ranked designs\n(the largest "
-                     "abs(e) after each edge's band delay; bands 1, 0.1, 0.05 mm dashed)")
+                     "abs(e) after each edge's band delay; bands "
+                     + ", ".join(f"{b * 1e3:g}" for b in robust.OUTPUT_BANDS) + " mm dashed)")
     axs[1].set(ylabel="valve command u [V]", xlabel="time [s]")
     plotting.legend_outside(fig, axs[0], ncol=1)
     fs.save(fig, "worst_cases", "The worst draw of the spread for each of the "

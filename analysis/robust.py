@@ -44,7 +44,7 @@ from workbench.controllers import registry
 from workbench.design import robust
 from workbench.design.targets import RELATIVE_TARGETS, ensemble_columns
 from workbench.ensemble import Cases, Outputs
-from workbench.linear.loop import gm_cell
+from workbench.linear.loop import GM_MIN_DB, PM_MIN_DEG, Y0_DEFAULT, gm_cell
 
 from . import _robust_figs as figs
 from ._common import md_table, require
@@ -90,6 +90,35 @@ N_BOOT, BOOT_SEED = 2000, 7
 GOALS = dict(rel_share=0.95, fine_share=0.99, fine_band=1e-4, end_error=2e-4, band=5e-5,
              within=1.0, sensor_band=1e-4, sine=RELATIVE_TARGETS["sine"])
 OUTPUT_BANDS = robust.OUTPUT_BANDS
+
+
+def mm(x: float) -> str:
+    """A length [m] as the prose writes it in mm ("0.05 mm")."""
+    return f"{x * 1e3:g} mm"
+
+
+def spread_text(long: bool = False) -> str:
+    """The spread (:data:`workbench.design.robust.SPREAD`) as the prose states it (`long`:
+    saying what the factors and shares are of)."""
+    S, p0 = robust.SPREAD, robust._P0
+    fric = [S[k][i] / getattr(p0, k) for k in ("Fsfmax", "beta") for i in (0, 1)]
+    require("robust", math.isclose(fric[0], fric[2]) and math.isclose(fric[1], fric[3]),
+            "Fsfmax and beta are spread alike (the prose says 'friction')")
+    sup = [(S["Ps"][i] - p0.Pe) / (p0.Ps - p0.Pe) - 1 for i in (0, 1)]
+    c = S["C"][1] / p0.C - 1
+    require("robust", math.isclose(c, 1 - S["C"][0] / p0.C), "the C spread is symmetric")
+    nominal, gauge = (" nominal", " gauge") if long else ("", "")
+    return (f"friction {fric[0]:g}-{fric[1]:g} x{nominal}, mass {S['mass'][0]:g}-"
+            f"{S['mass'][1]:g} kg, supply {100 * sup[0]:+.0f}..{100 * sup[1]:+.0f} %{gauge}, "
+            f"C +/-{100 * c:.0f} %")
+
+
+def y0_text(sep: str = "/") -> str:
+    """The linearization positions of the margins [mm] ("-90/0/+90")."""
+    return sep.join(f"{y * 1e3:+.0f}" if y else "0" for y in Y0_DEFAULT)
+
+
+WITHIN = f"{GOALS['within']:g} s"
 #: A quick build (``--quick``): a few draws of a short pulse, to check the build.
 QUICK = dict(n=8, t_end=14.0, n_sensor=2)
 #: The figures' worst-case panel: the worst draw of these many designs (the headline first).
@@ -281,14 +310,19 @@ def judge(res: dict, margins) -> dict:
                          & (se["settling_100um_max_s"] <= GOALS["within"])).sum()),
              of=len(se))
     goals = {
-        "a: relative targets on >= 95 %": a["relative"]["share"] >= GOALS["rel_share"],
-        "a: within 0.1 mm from 1 s on >= 99 %": a["fine"]["share"] >= GOALS["fine_share"],
-        "a: no half period ends > 0.2 mm off": a["end"]["share"] == 1.0,
-        "b: 0.05 mm from 1 s on every option": all(v["ok"] for v in b.values()),
-        "c: every small step 0.05 mm within 1 s": bool(st_ok.all()),
-        "c: sine within 1 mm (nominal, 1.3x)": all(v <= GOALS["sine"] for v in sine.values()),
-        "d: 0.1 mm from 1 s, rig sensors": d["passed"] == d["of"],
-        "margins GM >= 6 dB, PM >= 45 deg": None if margins is None else bool(margins.meets()),
+        f"a: relative targets on >= {100 * GOALS['rel_share']:g} %":
+            a["relative"]["share"] >= GOALS["rel_share"],
+        f"a: within {mm(GOALS['fine_band'])} from {WITHIN} on >= "
+        f"{100 * GOALS['fine_share']:g} %": a["fine"]["share"] >= GOALS["fine_share"],
+        f"a: no half period ends > {mm(GOALS['end_error'])} off": a["end"]["share"] == 1.0,
+        f"b: {mm(GOALS['band'])} from {WITHIN} on every option": all(v["ok"] for v in b.values()),
+        f"c: every small step {mm(GOALS['band'])} within {WITHIN}": bool(st_ok.all()),
+        f"c: sine within {mm(GOALS['sine'])} (nominal, "
+        + ", ".join(f"{k:g}x" for k in robust.SINE_FRICTIONS if k != 1.0) + ")":
+            all(v <= GOALS["sine"] for v in sine.values()),
+        f"d: {mm(GOALS['sensor_band'])} from {WITHIN}, rig sensors": d["passed"] == d["of"],
+        f"margins GM >= {GM_MIN_DB:g} dB, PM >= {PM_MIN_DEG:g} deg":
+            None if margins is None else bool(margins.meets()),
     }
     worst_b = max(b, key=lambda c: b[c]["after_1s_m"]) if b else None
     measured = [_pc(a["relative"]["share"]) + " %", _pc(a["fine"]["share"]) + " %",
@@ -376,9 +410,11 @@ def tables(judged: dict) -> dict:
                    f"{a['rise_ratio_median']:.3f}", f"{a['tv_median_V']:.0f}"])
     out["a"] = (rows, md_table(
         ["design", "draws (ok)", "absolute targets [%] (95 %)", "relative targets [%] (95 %)",
-         "relative: rise/band/overshoot/end stop [%]", "within 0.1 mm from 1 s [%] (95 %)",
-         "half periods end within 0.2 mm [%] (95 %)", "worst end error [mm]",
-         "99 % quantile of abs(e) from 1 s [mm]", "median worst rise [s]",
+         "relative: rise/band/overshoot/end stop [%]",
+         f"within {mm(GOALS['fine_band'])} from {WITHIN} [%] (95 %)",
+         f"half periods end within {mm(GOALS['end_error'])} [%] (95 %)", "worst end error [mm]",
+         f"99 % quantile of abs(e) from {WITHIN} [mm]",
+         "median worst rise [s]",
          "median rise / valve limit [-]", "median command TV [V]"], md))
     cases = list(next(iter(judged.values()))["b"])
     rows = [dict(design=n, case=c, **{k: float(v) for k, v in j["b"][c].items()})
@@ -404,8 +440,9 @@ def tables(judged: dict) -> dict:
             judged.items()]
     md = [[label(n), f"{j['d']['passed']}/{j['d']['of']}", _s(j["d"]["settle_100um_worst_s"]),
            _mm(j["d"]["after_1s_worst_m"])] for n, j in judged.items()]
-    out["d"] = (rows, md_table(["design", "seeds within 0.1 mm from 1 s", "worst settle into "
-                                "0.1 mm [s]", "worst abs(e) from 1 s [mm]"], md))
+    out["d"] = (rows, md_table(["design", f"seeds within {mm(GOALS['sensor_band'])} from "
+                                f"{WITHIN}", f"worst settle into {mm(GOALS['sensor_band'])} [s]",
+                                f"worst abs(e) from {WITHIN} [mm]"], md))
     goal_names = list(next(iter(judged.values()))["goals"])
     rows, md = [], []
     for n, j in judged.items():
@@ -416,7 +453,7 @@ def tables(judged: dict) -> dict:
                                 for v in j["goals"].values()]
                   + ["n/a" if m is None else "/".join(gm_cell(g) for g in m["gm_db"]),
                      "n/a" if m is None else "/".join(f"{p:.1f}" for p in m["pm_deg"])])
-    out["goals"] = (rows, md_table(["design"] + goal_names + ["GM at -90/0/+90 mm [dB]",
+    out["goals"] = (rows, md_table(["design"] + goal_names + [f"GM at {y0_text()} mm [dB]",
                                                               "PM [deg]"], md))
     return out
 
@@ -487,19 +524,19 @@ def write(fs, runs: dict, cfg: dict) -> None:
 
 _CSV_HEADERS = dict(
     a="(a) the spread: shares [0-1] with 95 % bootstrap intervals; errors [m], times [s], TV [V]",
-    b="(b) model options, nominal rig: worst abs(e) from 1 s after each edge [m], settling "
-      "into 0.05 mm [s], ok = within 0.05 mm from 1 s on",
+    b=f"(b) model options, nominal rig: worst abs(e) from {WITHIN} after each edge [m], "
+      f"settling into {mm(GOALS['band'])} [s], ok = within {mm(GOALS['band'])} from {WITHIN} on",
     c_steps="(c) small steps from rest: starts passed of those run, worst settling into "
-            "0.05 mm [s], worst abs(e) from 1 s [m]",
+            f"{mm(GOALS['band'])} [s], worst abs(e) from {WITHIN} [m]",
     c_sine="(c) Table 6 sine: max abs(e) over the second period [m]",
-    d="(d) rig sensors, nominal rig: seeds within 0.1 mm from 1 s, worst settling [s] and "
-      "abs(e) of the true position from 1 s [m]",
+    d=f"(d) rig sensors, nominal rig: seeds within {mm(GOALS['sensor_band'])} from {WITHIN}, "
+      f"worst settling [s] and abs(e) of the true position from {WITHIN} [m]",
     goals="the robustness targets per design (n/a: no linear analysis)")
 _SECTION_TITLES = dict(
     goals="The robustness targets, per design",
     a="(a) The spread: shares meeting the targets",
-    b="(b) Model options alone and all on, nominal rig: worst abs(e) from 1 s after each "
-      "edge [mm] (**NO**: not within 0.05 mm from 1 s on)",
+    b=f"(b) Model options alone and all on, nominal rig: worst abs(e) from {WITHIN} after each "
+      f"edge [mm] (**NO**: not within {mm(GOALS['band'])} from {WITHIN} on)",
     c_steps="(c) Small steps from rest, towards mid-stroke",
     c_sine="(c) The Table 6 sine",
     d="(d) The rig's sensors (position, chamber and supply pressures), nominal rig")
@@ -540,8 +577,8 @@ def _prose(judged, head, cfg) -> str:
     lines = [
         f"Every design of `workbench.controllers.registry` ({', '.join(cfg['designs'])}), each "
         "the registry's preset designed on the nominal consistent preset; (a) the first "
-        f"{cfg['n']} draws (seed {SEED}) of `workbench.design.robust.spread` (friction 0.7-1.5 x "
-        "nominal, mass 0.3-1.5 kg, supply -20..+10 % gauge, C +/-15 %), the "
+        f"{cfg['n']} draws (seed {SEED}) of `workbench.design.robust.spread` "
+        f"({spread_text(long=True)}), the "
         f"{cfg['t_end']:g} s pulse; (b) the model options on the nominal rig; (c) steps of "
         f"{', '.join(f'{s * 1e3:g}' for s in cfg['steps'])} mm from rest at "
         f"{', '.join(f'{y * 1e3:+g}' for y in cfg['starts'])} mm towards mid-stroke and the "
@@ -552,7 +589,8 @@ def _prose(judged, head, cfg) -> str:
         f"**Use the {head['label']}**: it meets {head['goals_met']} of the "
         f"{n_goals} robustness targets (`GOALS`, the table below), the most of any design. On the spread it meets the relative "
         f"targets on {_ci(a['relative'])} % of the draws and the absolute ones on "
-        f"{_ci(a['absolute'])} %; it is within 0.1 mm from 1 s after each edge on "
+        f"{_ci(a['absolute'])} %; it is within {mm(GOALS['fine_band'])} from {WITHIN} after "
+        "each edge on "
         f"{_ci(a['fine'])} %."]
     if head["missed"]:
         lines.append(f"It misses: {'; '.join(head['missed'])} (below, and the tables).")
@@ -567,7 +605,7 @@ def _prose(judged, head, cfg) -> str:
               f"calmest design's (the {label(c)}, {judged[c]['a']['tv_median_V']:.0f} V)."]
     m = judged[best]["margins"]
     if m is not None:
-        lines[-1] += (f" Its frozen-gain margins at -90/0/+90 mm: GM "
+        lines[-1] += (f" Its frozen-gain margins at {y0_text()} mm: GM "
                       f"{'/'.join(gm_cell(g) for g in m['gm_db'])} dB, PM "
                       f"{'/'.join(f'{p:.1f}' for p in m['pm_deg'])} deg.")
     lines += ["", "Ranking (the most targets met, then the share meeting the relative ones): "
@@ -595,7 +633,7 @@ def _why(judged, head) -> str:
                    f"targets, {_pc(drv[k]['high'])} % in its highest (>= {drv[k]['q3']:.4g}).")
     bad = {c: v for c, v in j["b"].items() if not v["ok"]}
     if bad:
-        out.append("On the model options it does not hold 0.05 mm from 1 s on "
+        out.append(f"On the model options it does not hold {mm(GOALS['band'])} from {WITHIN} on "
                    + ", ".join(f"{c} (worst abs(e) {_mm(v['after_1s_m'])} mm)"
                                for c, v in bad.items()) + ".")
         weak = [c for c in bad if c in _WEAKENING]

@@ -198,7 +198,11 @@ def corner_cases(controller=None, *, base=None, t_end: float = 40.0, options=Non
                  base=p, t_end=t_end, outputs=common.pop("outputs", _outputs()), **common)
 
 
-def sine_cases(controller=None, *, base=None, frictions=(1.0, 1.3),
+#: The friction factors of :func:`sine_cases` (the issue's: nominal and 30 % more).
+SINE_FRICTIONS = (1.0, 1.3)
+
+
+def sine_cases(controller=None, *, base=None, frictions=SINE_FRICTIONS,
                t_end: float = 8 * math.pi + 0.1, **common):
     """The Table 6 sine up to the end of its second period on the nominal rig and with the
     friction scaled by each of `frictions` (default 1 and 1.3, the issue's), each run keeping
