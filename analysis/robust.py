@@ -44,7 +44,8 @@ from workbench.controllers import registry
 from workbench.design import robust
 from workbench.design.targets import RELATIVE_TARGETS, ensemble_columns
 from workbench.ensemble import Cases, Outputs
-from workbench.linear.loop import GM_MIN_DB, PM_MIN_DEG, Y0_DEFAULT, gm_cell
+from workbench.linear.controller_loop import GM_MIN_DB, PM_MIN_DEG, Y0_DEFAULT
+from workbench.linear.loop import gm_cell
 
 from . import _robust_figs as figs
 from ._common import md_table, require
