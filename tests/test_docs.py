@@ -328,6 +328,19 @@ def test_run_times_are_the_recorded_benchmark():
     assert not re.search(r"base( model)? \(?\d+(\.\d+)?(-\d+)? ms", DOC)
 
 
+def test_the_readmes_compile_times_are_the_measured_ones():
+    """The README's compile times quote workbench.simulate.loop.COMPILE_S (the cold-compile
+    measurement of the benchmark, the same numbers the line on stderr says): the first run, the
+    model's numerics (plant and accuracy probe) and a controller's loop."""
+    from workbench.simulate.loop import COMPILE_S as c
+    text = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    numerics, loop_s = c["plant"] + c["probe"], c["loop"]
+    assert (f"compiles the simulator: about {numerics + loop_s:.0f} s on a 2-core machine (the "
+            f"model's numerics {numerics:.0f} s, the loop of the controller {loop_s:.1f} s;"
+            in text)
+    assert f"another controller compiles only its own loop (about {loop_s:.1f} s)" in text
+
+
 def test_parameter_table_is_generated_from_the_metadata():
     """docs/model.md's table of every ServoParams field is workbench.params.parameter_table()
     (unit, value in each preset, range and source from the fields' metadata), between its
