@@ -53,7 +53,7 @@ from ..params import ServoParams
 
 __all__ = ["SPREAD", "spread", "option_cases", "corner_cases", "sine_cases", "OPTIONS",
            "share_failing", "quantile", "worst", "combined", "default_objective", "CandidateRuns",
-           "evaluate", "OUTPUT_BANDS", "LUGRE_V_MAX"]
+           "evaluate", "OUTPUT_BANDS", "LUGRE_V_MAX", "SINE_FRICTIONS"]
 
 _P0 = ServoParams.consistent()
 #: The issue's spread: field -> (lo, hi) [SI] (Fdf as a fraction of Fsfmax).
