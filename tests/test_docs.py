@@ -341,6 +341,21 @@ def test_the_readmes_compile_times_are_the_measured_ones():
     assert f"another controller compiles only its own loop (about {loop_s:.1f} s)" in text
 
 
+def test_the_readmes_model_option_compile_time_is_the_recorded_benchmark():
+    """The README's first use of a model option (LuGre) quotes figures/bench/bench.json's cold
+    compile: the sympy generation and the first run after it (re-recording the benchmark
+    means updating the sentence)."""
+    import json
+
+    cold = json.loads((ROOT / "figures" / "bench" / "bench.json").read_text())["batch"][
+        "cold_compile"]
+    assert cold["option"] == "friction=lugre"
+    gen, run = cold["option_generate_s"], cold["option_first_run_s"]
+    text = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    assert (f"(about {gen + run:.0f} s on a 2-core machine for LuGre: {gen:.0f} s of sympy, "
+            "then its numba compile;" in text)
+
+
 def test_parameter_table_is_generated_from_the_metadata():
     """docs/model.md's table of every ServoParams field is workbench.params.parameter_table()
     (unit, value in each preset, range and source from the fields' metadata), between its
