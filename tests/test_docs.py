@@ -341,6 +341,17 @@ def test_the_readmes_compile_times_are_the_measured_ones():
     assert f"another controller compiles only its own loop (about {loop_s:.1f} s)" in text
 
 
+def test_the_compile_times_the_notice_says_are_the_recorded_benchmark():
+    """COMPILE_S's plant, probe and loop are figures/bench/bench.json's cold-compile pieces (to
+    the 0.1 s they are written with): re-recording the benchmark means updating them."""
+    import json
+
+    from workbench.simulate.loop import COMPILE_S
+    pieces = json.loads((ROOT / "figures" / "bench" / "bench.json").read_text())["batch"][
+        "cold_compile"]["first_run_pieces_s"]
+    assert {k: COMPILE_S[k] for k in pieces} == {k: round(v, 1) for k, v in pieces.items()}
+
+
 def test_the_readmes_model_option_compile_time_is_the_recorded_benchmark():
     """The README's first use of a model option (LuGre) quotes figures/bench/bench.json's cold
     compile: the sympy generation and the first run after it (re-recording the benchmark

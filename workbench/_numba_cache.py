@@ -11,7 +11,7 @@ module (``metrics``, ``cli``, ...) keeps the cache.
 Location: ``$WORKBENCH_CACHE_DIR/<hash>`` if that variable is set, else
 ``$NUMBA_CACHE_DIR/<hash>``, else ``~/.cache/workbench-numba/<hash>`` (``$XDG_CACHE_HOME`` is
 respected). ``WORKBENCH_CACHE_DIR=off`` runs without an on-disk cache (every new process then
-compiles again: about 10 s for a first run on 2 cores).
+compiles again: about 9 s for a first run on 2 cores).
 
 Faults are survived, each with one :class:`CacheWarning`:
 

@@ -170,8 +170,10 @@ def _specialised(kern, kernel):
 #: built-in controller on top of them (its kernel and the sensors included), ``user`` a user's
 #: kernel and its loop (compiled once per process), ``batch`` the batch loop of one controller
 #: (:func:`run_batch`) and ``metrics`` the compiled metrics it reduces runs with (once for all
-#: controllers).
-COMPILE_S = dict(plant=6.5, probe=2.5, loop=1.4, user=1.5, batch=2.5, metrics=3.5)
+#: controllers). ``plant``, ``probe`` and ``loop`` are the recorded benchmark's
+#: (figures/bench/bench.json, ``batch.cold_compile.first_run_pieces_s``, to 0.1 s; a test keeps
+#: them equal); the others were measured the same way once.
+COMPILE_S = dict(plant=6.2, probe=1.8, loop=1.2, user=1.5, batch=2.5, metrics=3.5)
 
 
 def _ready(fn) -> bool:
