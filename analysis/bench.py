@@ -223,7 +223,7 @@ def _fig_models(fs, mv):
     axs[0].set_xlabel("run time relative to the base model [-]")
     axs[0].set_yticks(ys, [LABELS[k] for k in keys])
     axs[0].invert_yaxis()
-    axs[0].legend(loc="lower right")
+    axs[0].legend(loc="upper right")       # the lowest row (all on) sits at the right
     axs[0].set_title(f"{mv['run']}:\nmedian of {mv['repeats']}", fontsize="medium")
     firsts = [(y, rows[k]["first_call_new_process_s"]) for y, k in zip(ys, keys)
               if "first_call_new_process_s" in rows[k]]
